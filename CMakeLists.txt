@@ -1,0 +1,70 @@
+cmake_minimum_required(VERSION 3.22)
+project(funco LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "" FORCE)
+endif()
+set(CMAKE_CXX_FLAGS_RELEASE "-O3 -march=native -DNDEBUG")
+set(CMAKE_CXX_FLAGS_RELWITHDEBINFO "-O2 -g -march=native -DNDEBUG")
+add_compile_options(-Wall -Wextra -Wno-unused-parameter)
+
+find_package(Eigen3 REQUIRED NO_MODULE)
+find_package(urdfdom REQUIRED)
+find_package(assimp REQUIRED)
+find_package(fcl REQUIRED)
+find_package(CGAL REQUIRED)
+find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
+find_package(Simbody REQUIRED)
+find_package(GTest REQUIRED)
+find_package(benchmark REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(nlohmann_json REQUIRED)
+find_package(yaml-cpp REQUIRED)
+find_package(ZLIB REQUIRED)
+find_package(OpenMP REQUIRED)
+find_package(Threads REQUIRED)
+
+# One static library per area; sources are globbed so a new file needs no CMake edit.
+# An area without sources yet becomes an interface library (headers only).
+function(funco_area name)
+  cmake_parse_arguments(A "" "" "DIRS;LINKS" ${ARGN})
+  set(srcs "")
+  foreach(d ${A_DIRS})
+    file(GLOB s CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/${d}/*.cpp)
+    list(APPEND srcs ${s})
+  endforeach()
+  if(srcs)
+    add_library(${name} STATIC ${srcs})
+    target_include_directories(${name} PUBLIC ${CMAKE_SOURCE_DIR})
+    target_link_libraries(${name} PUBLIC ${A_LINKS})
+  else()
+    add_library(${name} INTERFACE)
+    target_include_directories(${name} INTERFACE ${CMAKE_SOURCE_DIR})
+    target_link_libraries(${name} INTERFACE ${A_LINKS})
+  endif()
+endfunction()
+
+funco_area(funco_core   DIRS pipeline/core
+           LINKS nlohmann_json::nlohmann_json Eigen3::Eigen Threads::Threads)
+target_compile_definitions(funco_core PUBLIC FUNCO_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+funco_area(funco_nn     DIRS models/nn training
+           LINKS funco_core OpenMP::OpenMP_CXX)
+funco_area(funco_hand   DIRS datasets/hand models/hand
+           LINKS funco_core urdfdom::urdfdom_model assimp::assimp yaml-cpp ${OpenCV_LIBS})
+funco_area(funco_object DIRS datasets/object models/object
+           LINKS funco_core CGAL::CGAL assimp::assimp ${OpenCV_LIBS} OpenMP::OpenMP_CXX)
+funco_area(funco_eval   DIRS eval
+           LINKS funco_hand funco_object ${Simbody_LIBRARIES} fcl)
+funco_area(funco_stages DIRS stages
+           LINKS funco_hand funco_object funco_nn funco_eval)
+
+file(GLOB cli_srcs CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/pipeline/cli/*.cpp)
+add_executable(funco ${cli_srcs})
+target_link_libraries(funco PRIVATE funco_stages CLI11::CLI11)
+set_target_properties(funco PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
+
+enable_testing()
+add_subdirectory(tests)

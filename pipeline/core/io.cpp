@@ -1,0 +1,116 @@
+#include "pipeline/core/io.hpp"
+
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+
+namespace fs = std::filesystem;
+
+namespace funco {
+
+std::string read_file(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) fail_input(path.string(), fs::exists(path) ? "cannot be read" : "file not found");
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  if (in.bad()) fail_input(path.string(), "read error");
+  return ss.str();
+}
+
+void write_file_atomic(const fs::path& path, std::string_view bytes) {
+  if (path.has_parent_path()) fs::create_directories(path.parent_path());
+  fs::path tmp = path;
+  tmp += ".tmp." + std::to_string(::getpid());
+  int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  if (fd < 0) throw std::runtime_error(tmp.string() + ": cannot create");
+  size_t done = 0;
+  while (done < bytes.size()) {
+    ssize_t w = ::write(fd, bytes.data() + done, bytes.size() - done);
+    if (w <= 0) {
+      ::close(fd);
+      fs::remove(tmp);
+      throw std::runtime_error(tmp.string() + ": write failed");
+    }
+    done += size_t(w);
+  }
+  ::fsync(fd);
+  ::close(fd);
+  fs::rename(tmp, path);
+}
+
+// 64-bit multiply-xorshift hash over 8-byte words: fast, well mixed, not cryptographic.
+uint64_t hash64(const void* data, size_t n, uint64_t seed) {
+  const auto* p = static_cast<const unsigned char*>(data);
+  const uint64_t k = 0x9E3779B97F4A7C15ull;
+  uint64_t h = seed ^ (n * k);
+  auto mix = [](uint64_t x) {
+    x ^= x >> 31;
+    x *= 0x7FB5D329728EA185ull;
+    x ^= x >> 27;
+    x *= 0x81DADEF4BC2DD44Dull;
+    return x ^ (x >> 33);
+  };
+  size_t i = 0;
+  for (; i + 8 <= n; i += 8) {
+    uint64_t w;
+    std::memcpy(&w, p + i, 8);
+    h = (h ^ mix(w + k)) * k + (h >> 29);
+  }
+  uint64_t tail = 0;
+  std::memcpy(&tail, p + i, n - i);
+  return mix(h ^ mix(tail + n));
+}
+
+uint64_t hash_file(const fs::path& path) {
+  std::string s = read_file(path);
+  return hash64(s);
+}
+
+std::string hex64(uint64_t h) {
+  char buf[17];
+  std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(h));
+  return buf;
+}
+
+static constexpr char kBlobMagic[8] = {'F', 'U', 'N', 'C', 'O', 'B', 'L', 'B'};
+
+void save_blob(const fs::path& path, std::string_view kind, uint32_t version, std::string_view payload) {
+  BinWriter w;
+  w.put_raw(kBlobMagic, 8);
+  w.put_str(kind);
+  w.put<uint32_t>(version);
+  w.put<uint64_t>(payload.size());
+  w.put<uint64_t>(hash64(payload));
+  w.put_raw(payload.data(), payload.size());
+  write_file_atomic(path, w.bytes());
+}
+
+std::string load_blob(const fs::path& path, std::string_view kind, uint32_t version) {
+  std::string bytes;
+  try {
+    bytes = read_file(path);
+  } catch (const InputError& e) {
+    throw CorruptCache(e.what());
+  }
+  BinReader r(bytes, path.string());
+  char magic[8];
+  r.get_raw(magic, 8);
+  if (std::memcmp(magic, kBlobMagic, 8) != 0) throw CorruptCache(path.string() + ": not a funco cache file");
+  std::string k = r.get_str();
+  if (k != kind) throw CorruptCache(path.string() + ": holds '" + k + "', expected '" + std::string(kind) + "'");
+  uint32_t v = r.get<uint32_t>();
+  if (v != version)
+    throw CorruptCache(path.string() + ": format version " + std::to_string(v) + ", expected " + std::to_string(version));
+  uint64_t n = r.get<uint64_t>();
+  uint64_t h = r.get<uint64_t>();
+  std::string payload(n, '\0');
+  r.get_raw(payload.data(), n);
+  if (!r.at_end()) throw CorruptCache(path.string() + ": trailing bytes after payload");
+  if (hash64(payload) != h) throw CorruptCache(path.string() + ": checksum mismatch");
+  return payload;
+}
+
+}  // namespace funco

@@ -1,0 +1,81 @@
+#include <gtest/gtest.h>
+
+#include "pipeline/core/cache.hpp"
+#include "pipeline/core/io.hpp"
+#include "pipeline/core/parallel.hpp"
+#include "pipeline/core/paths.hpp"
+
+namespace fs = std::filesystem;
+using namespace funco;
+
+TEST(Io, BlobRoundTripAndCorruptionDetected) {
+  fs::path dir = make_temp_dir("blob");
+  fs::path p = dir / "a.bin";
+  std::string payload(1000, 'x');
+  payload[17] = 'y';
+  save_blob(p, "test", 3, payload);
+  EXPECT_EQ(load_blob(p, "test", 3), payload);
+  EXPECT_THROW(load_blob(p, "other", 3), CorruptCache);
+  EXPECT_THROW(load_blob(p, "test", 4), CorruptCache);
+
+  std::string bytes = read_file(p);
+  write_file_atomic(p, bytes.substr(0, bytes.size() - 10));  // truncated
+  EXPECT_THROW(load_blob(p, "test", 3), CorruptCache);
+  bytes[bytes.size() - 5] ^= 1;  // flipped bit
+  write_file_atomic(p, bytes);
+  EXPECT_THROW(load_blob(p, "test", 3), CorruptCache);
+  EXPECT_THROW(load_blob(dir / "missing.bin", "test", 3), CorruptCache);
+}
+
+TEST(Io, ReadMissingFileNamesIt) {
+  try {
+    read_file("/nonexistent/file.yaml");
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("/nonexistent/file.yaml"), std::string::npos);
+  }
+}
+
+TEST(Io, HashDiffersOnOneByte) {
+  std::string a(100, 'a'), b = a;
+  b[99] = 'b';
+  EXPECT_NE(hash64(a), hash64(b));
+  EXPECT_EQ(hash64(a), hash64(std::string(100, 'a')));
+  EXPECT_NE(hash64("", 0), hash64("a", 1));
+}
+
+TEST(Io, BinReaderRejectsTruncation) {
+  BinWriter w;
+  w.put<double>(1.5);
+  w.put_vec(std::vector<float>{1, 2, 3});
+  BinReader r(w.bytes(), "mem");
+  EXPECT_EQ(r.get<double>(), 1.5);
+  EXPECT_EQ(r.get_vec<float>().size(), 3u);
+  EXPECT_TRUE(r.at_end());
+  std::string cut = w.bytes().substr(0, w.bytes().size() - 1);
+  BinReader r2(cut, "mem");
+  r2.get<double>();
+  EXPECT_THROW(r2.get_vec<float>(), CorruptCache);
+}
+
+TEST(Cache, FreshOnlyWhenKeyAndOutputsMatch) {
+  fs::path dir = make_temp_dir("cache");
+  StageCache cache(dir, "stage", 1);
+  nlohmann::json key = {{"input", "abc"}};
+  EXPECT_FALSE(cache.fresh("item", key));
+  save_blob(cache.path("item"), "k", 1, "payload");
+  cache.commit("item", key, {cache.path("item")});
+  EXPECT_TRUE(cache.fresh("item", key));
+  EXPECT_FALSE(cache.fresh("item", {{"input", "abd"}}));
+  EXPECT_FALSE(StageCache(dir, "stage", 2).fresh("item", key));
+  write_file_atomic(cache.path("item"), "garbage");
+  EXPECT_FALSE(cache.fresh("item", key));
+}
+
+TEST(Parallel, ResultsIndependentOfJobs) {
+  std::vector<double> a(1000), b(1000);
+  parallel_for(a.size(), 1, [&](size_t i) { a[i] = std::sin(double(i)); });
+  parallel_for(b.size(), 2, [&](size_t i) { b[i] = std::sin(double(i)); });
+  EXPECT_EQ(a, b);
+  EXPECT_THROW(parallel_for(10, 2, [](size_t i) { if (i == 7) throw std::runtime_error("x"); }), std::runtime_error);
+}
