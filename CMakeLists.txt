@@ -52,6 +52,8 @@ funco_area(funco_core   DIRS pipeline/core
 target_compile_definitions(funco_core PUBLIC FUNCO_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 funco_area(funco_nn     DIRS models/nn training
            LINKS funco_core OpenMP::OpenMP_CXX)
+funco_area(funco_data   DIRS datasets/torch datasets/grasps
+           LINKS funco_core Eigen3::Eigen ZLIB::ZLIB)
 funco_area(funco_hand   DIRS datasets/hand models/hand
            LINKS funco_core urdfdom::urdfdom_model assimp::assimp yaml-cpp ${OpenCV_LIBS})
 funco_area(funco_object DIRS datasets/object models/object
@@ -59,7 +61,7 @@ funco_area(funco_object DIRS datasets/object models/object
 funco_area(funco_eval   DIRS eval
            LINKS funco_hand funco_object ${Simbody_LIBRARIES} fcl)
 funco_area(funco_stages DIRS stages
-           LINKS funco_hand funco_object funco_nn funco_eval)
+           LINKS funco_hand funco_object funco_nn funco_eval funco_data)
 
 file(GLOB cli_srcs CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/pipeline/cli/*.cpp)
 add_executable(funco ${cli_srcs})

@@ -18,7 +18,7 @@ $(BUILD)/CMakeCache.txt:
 
 configure: $(BUILD)/CMakeCache.txt
 
-build: configure
+build: deps configure
 	cmake --build $(BUILD) -j$(JOBS)
 
 test: build
