@@ -54,8 +54,10 @@ funco_area(funco_nn     DIRS models/nn training
            LINKS funco_core OpenMP::OpenMP_CXX)
 funco_area(funco_data   DIRS datasets/torch datasets/grasps
            LINKS funco_core Eigen3::Eigen ZLIB::ZLIB)
+funco_area(funco_render DIRS models/render
+           LINKS funco_core ${OpenCV_LIBS})
 funco_area(funco_hand   DIRS datasets/hand models/hand
-           LINKS funco_core urdfdom::urdfdom_model assimp::assimp yaml-cpp ${OpenCV_LIBS})
+           LINKS funco_core funco_render urdfdom::urdfdom_model assimp::assimp yaml-cpp)
 funco_area(funco_object DIRS datasets/object models/object
            LINKS funco_core CGAL::CGAL assimp::assimp ${OpenCV_LIBS} OpenMP::OpenMP_CXX)
 funco_area(funco_eval   DIRS eval

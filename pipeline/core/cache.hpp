@@ -17,10 +17,13 @@ class StageCache {
   std::filesystem::path path(const std::string& item, const std::string& ext = ".bin") const;
   std::filesystem::path manifest_path(const std::string& item) const;
 
-  // key: anything that determines the output (input file hashes, config values).
+    // key: anything that determines the output and is cheap to compute up front (input file hashes, config).
+  // deps: further input files only known after building (e.g. the meshes a URDF names); their hashes are
+  // recorded at commit and re-checked by fresh().
   bool fresh(const std::string& item, const nlohmann::json& key) const;
   // Call after the outputs were written (atomically); the manifest is written last.
-  void commit(const std::string& item, const nlohmann::json& key, const std::vector<std::filesystem::path>& outputs) const;
+  void commit(const std::string& item, const nlohmann::json& key, const std::vector<std::filesystem::path>& outputs,
+              const std::vector<std::filesystem::path>& deps = {}) const;
 
   const std::filesystem::path& dir() const { return dir_; }
 
