@@ -57,11 +57,19 @@ funco_area(funco_data   DIRS datasets/torch datasets/grasps
 funco_area(funco_render DIRS models/render
            LINKS funco_core ${OpenCV_LIBS})
 funco_area(funco_hand   DIRS datasets/hand models/hand
-           LINKS funco_core funco_render urdfdom::urdfdom_model assimp::assimp yaml-cpp)
+           LINKS funco_core funco_render urdfdom::urdfdom_model console_bridge assimp::assimp yaml-cpp)
 funco_area(funco_object DIRS datasets/object models/object
            LINKS funco_core CGAL::CGAL assimp::assimp ${OpenCV_LIBS} OpenMP::OpenMP_CXX)
 funco_area(funco_eval   DIRS eval
            LINKS funco_hand funco_object ${Simbody_LIBRARIES} fcl)
+# Simbody 3.7's headers do not compile as C++20 (ambiguous rewritten operator==): the simulator's sources
+# are C++17 and keep Simbody out of their public headers.
+if(TARGET funco_eval)
+  get_target_property(eval_type funco_eval TYPE)
+  if(NOT eval_type STREQUAL "INTERFACE_LIBRARY")
+    set_target_properties(funco_eval PROPERTIES CXX_STANDARD 17)
+  endif()
+endif()
 funco_area(funco_stages DIRS stages
            LINKS funco_hand funco_object funco_nn funco_eval funco_data)
 

@@ -8,6 +8,7 @@
 #include <assimp/Importer.hpp>
 #include <assimp/postprocess.h>
 #include <assimp/scene.h>
+#include <console_bridge/console.h>
 #include <urdf_parser/urdf_parser.h>
 
 #include "pipeline/core/error.hpp"
@@ -216,6 +217,8 @@ const char* kVirtual[6] = {"virtual_joint_x", "virtual_joint_y", "virtual_joint_
 
 HandModel load_hand_urdf_string(const std::string& xml, const fs::path& base_dir, const std::string& name,
                                 const std::string& where) {
+  // urdfdom's warnings (e.g. undefined materials) are noise here; its errors explain a rejected file.
+  console_bridge::setLogLevel(console_bridge::CONSOLE_BRIDGE_LOG_ERROR);
   urdf::ModelInterfaceSharedPtr model = urdf::parseURDF(xml);
   if (!model) fail_input(where, "not a valid URDF (urdfdom could not parse it)");
 
