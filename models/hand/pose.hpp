@@ -37,19 +37,29 @@ namespace funco {
 
 // Intrinsic XYZ Euler angles, R = Rx(roll) Ry(pitch) Rz(yaw): the rotation D(R,O)'s chain of virtual
 // revolute joints (x, then y, then z) produces.
-inline Eigen::Matrix3d euler_xyz_to_matrix(const Eigen::Vector3d& e) {
+inline Eigen::Matrix3d euler_xyz_to_matrix(double roll, double pitch, double yaw) {
   using Eigen::AngleAxisd, Eigen::Vector3d;
-  return (AngleAxisd(e.x(), Vector3d::UnitX()) * AngleAxisd(e.y(), Vector3d::UnitY()) *
-          AngleAxisd(e.z(), Vector3d::UnitZ()))
+  return (AngleAxisd(roll, Vector3d::UnitX()) * AngleAxisd(pitch, Vector3d::UnitY()) * AngleAxisd(yaw, Vector3d::UnitZ()))
       .toRotationMatrix();
 }
+inline Eigen::Matrix3d euler_xyz_to_matrix(const Eigen::Vector3d& e) { return euler_xyz_to_matrix(e.x(), e.y(), e.z()); }
 
+// Inverse of euler_xyz_to_matrix. Yaw is solved from the rotation that remains after roll and pitch, so the
+// angles reproduce R to rounding even next to gimbal lock; at the lock itself only roll ± yaw is defined and
+// yaw is 0.
 inline Eigen::Vector3d matrix_to_euler_xyz(const Eigen::Matrix3d& R) {
-  double s = std::clamp(R(0, 2), -1.0, 1.0);
-  double pitch = std::asin(s);
-  if (std::abs(s) > 1 - 1e-12)  // gimbal lock: only roll ± yaw is defined; put it all in roll
-    return {std::atan2(R(2, 1), R(1, 1)), pitch, 0.0};
-  return {std::atan2(-R(1, 2), R(2, 2)), pitch, std::atan2(-R(0, 1), R(0, 0))};
+  using Eigen::AngleAxisd, Eigen::Vector3d;
+  double cb = std::hypot(R(0, 0), R(0, 1));
+  double b = std::atan2(R(0, 2), cb);
+  double a;
+  if (cb > 1e-12) {
+    a = std::atan2(-R(1, 2), R(2, 2));
+  } else {  // Q = R Ry(b)^T = Rx(a)
+    Eigen::Matrix3d Q = R * AngleAxisd(b, Vector3d::UnitY()).toRotationMatrix().transpose();
+    a = std::atan2(Q(2, 1), Q(1, 1));
+  }
+  Eigen::Matrix3d M = (AngleAxisd(a, Vector3d::UnitX()) * AngleAxisd(b, Vector3d::UnitY())).toRotationMatrix().transpose() * R;
+  return {a, b, std::atan2(M(1, 0), M(0, 0))};
 }
 
 }  // namespace funco

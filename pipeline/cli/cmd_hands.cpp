@@ -8,6 +8,7 @@
 
 #include "datasets/hand/hand_registry.hpp"
 #include "models/hand/hand_render.hpp"
+#include "models/hand/ik.hpp"
 #include "models/render/canvas.hpp"
 #include "pipeline/cli/command.hpp"
 #include "pipeline/core/io.hpp"
@@ -184,6 +185,25 @@ BenchRegistrar bench_hands("hands", [](const Globals& g) {
       }
     });
     out.push_back({name + ": point Jacobian (baseline: finite differences)", jac * 1e6, "us", fd * 1e6, fd / jac});
+    // IK on the hand's own part positions from a wrist 2 cm / 10 degrees off and a reference configuration.
+    IkSolver ik(m, h.functional);
+    Eigen::VectorXd q_goal = m.lower + 0.6 * (m.upper - m.lower);
+    forward_kinematics(m, Pose::identity(), q_goal, ws);
+    std::vector<Eigen::Vector3d> targets;
+    for (auto& p : h.functional.parts) targets.push_back(ws.link[p.frame_link] * p.local.t);
+    std::vector<double> weights(targets.size(), 1.0);
+    Pose start{Eigen::AngleAxisd(0.17, Eigen::Vector3d::UnitZ()).toRotationMatrix(), Eigen::Vector3d(0.02, 0, -0.01)};
+    std::mt19937_64 rng(1);
+    Eigen::VectorXd q_ref = sample_reference_config(m, rng);
+    double rms = 0;
+    int iters = 0;
+    double t_ik = time_per_call([&] {
+      const IkResult& r = ik.solve(targets, weights, start, q_ref);
+      rms = r.rms_error, iters = r.iterations;
+    });
+    out.push_back({name + ": IK solve (" + std::to_string(iters) + " LM iterations, rms " +
+                       std::to_string(rms * 1e3).substr(0, 6) + " mm; baseline: 1 ms goal)",
+                   t_ik * 1e3, "ms", 1.0, 1.0 / (t_ik * 1e3)});
   }
   return out;
 });

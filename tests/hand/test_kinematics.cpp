@@ -179,9 +179,7 @@ TEST(Kinematics, EulerXyzHandlesGimbalLock) {
   for (double pitch : {M_PI / 2, -M_PI / 2}) {
     Vector3d e(0.3, pitch, -0.2);
     Eigen::Matrix3d R = euler_xyz_to_matrix(e);
-    // At the singularity only roll ± yaw is defined; R itself comes back to within what cos(pitch) ~ 1e-8
-    // after rounding allows.
-    EXPECT_LT((euler_xyz_to_matrix(matrix_to_euler_xyz(R)) - R).norm(), 1e-7);
+    EXPECT_LT((euler_xyz_to_matrix(matrix_to_euler_xyz(R)) - R).norm(), 1e-12);
   }
 }
 
