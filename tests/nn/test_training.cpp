@@ -1,0 +1,210 @@
+// Modules' registry, Adam/AdamW against closed forms, LR schedule, clipping, checkpoints
+// (round trip, resume, damaged files) and an end-to-end learning test.
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+
+#include <gmock/gmock.h>
+
+#include "pipeline/core/io.hpp"
+#include "pipeline/core/paths.hpp"
+#include "tests/nn/gradcheck.hpp"
+#include "training/checkpoint.hpp"
+#include "training/optim.hpp"
+
+using namespace funco::nn;
+using namespace funco::nn::test;
+using ::testing::HasSubstr;
+namespace fs = std::filesystem;
+
+namespace {
+struct TinyNet : Module {
+  explicit TinyNet(Rng& r, int64_t hidden = 8) : mlp({2, hidden, 1}, r, Activation::Tanh), ln(2) {
+    register_module("mlp", mlp);
+    register_module("ln", ln);
+    scale = register_parameter("scale", Tensor::ones({1}));
+  }
+  Var operator()(const Var& x) const { return mlp(ln(x)) * scale; }
+  MLP mlp;
+  LayerNorm ln;
+  Var scale;
+};
+
+fs::path tmpdir() {
+  const char* e = std::getenv("FUNCO_TEST_TMP");
+  fs::path d = fs::path(e ? e : fs::temp_directory_path().string()) / "nn_tests";
+  fs::create_directories(d);
+  return d;
+}
+}  // namespace
+
+TEST(NnModules, RegistryNamesAndCounts) {
+  Rng r(1);
+  TinyNet net(r);
+  std::vector<std::string> names;
+  for (auto& [n, p] : net.named_parameters()) names.push_back(n);
+  EXPECT_EQ(names, (std::vector<std::string>{"scale", "mlp.0.weight", "mlp.0.bias", "mlp.1.weight", "mlp.1.bias",
+                                             "ln.weight", "ln.bias"}));
+  EXPECT_EQ(net.num_parameters(), 1 + 2 * 8 + 8 + 8 + 1 + 2 + 2);
+  for (auto& p : net.parameters()) EXPECT_TRUE(p.requires_grad());
+  Rng r2(1);
+  TinyNet same(r2);
+  EXPECT_EQ(net.parameters()[1].value().to_vector(), same.parameters()[1].value().to_vector()) << "seeded init";
+}
+
+TEST(NnOptim, AdamMatchesClosedForm) {
+  for (bool decoupled : {false, true}) {
+    Var w(Tensor::from({2}, {1.f, -2.f}), true);
+    AdamOptions o;
+    o.lr = 0.1f;
+    o.weight_decay = 0.5f;
+    o.decoupled = decoupled;
+    Adam opt({{"w", w}}, o);
+    double m[2] = {0, 0}, v[2] = {0, 0}, x[2] = {1, -2};
+    for (int t = 1; t <= 3; ++t) {
+      opt.zero_grad();
+      sum(square(w) * 3.f).backward();  // g = 6w
+      opt.step();
+      for (int i = 0; i < 2; ++i) {
+        double g = 6 * x[i] + (decoupled ? 0 : 0.5 * x[i]);
+        m[i] = 0.9 * m[i] + 0.1 * g;
+        v[i] = 0.999 * v[i] + 0.001 * g * g;
+        double mh = m[i] / (1 - std::pow(0.9, t)), vh = v[i] / (1 - std::pow(0.999, t));
+        if (decoupled) x[i] -= 0.1 * 0.5 * x[i];
+        x[i] -= 0.1 * mh / (std::sqrt(vh) + 1e-8);
+      }
+      for (int i = 0; i < 2; ++i) EXPECT_NEAR(w.value().data()[i], x[i], 1e-5) << "decoupled=" << decoupled << " t=" << t;
+    }
+  }
+}
+
+TEST(NnOptim, StepLRAndClipping) {
+  Var w(Tensor::ones({1}), true);
+  AdamOptions o;
+  o.lr = 1.f;
+  Adam opt({{"w", w}}, o);
+  StepLR sched(opt, 20, 0.8f);
+  for (int e = 0; e < 45; ++e) sched.step();
+  EXPECT_NEAR(opt.lr(), 0.64f, 1e-6);
+  Var a(Tensor::from({2}, {0, 0}), true), b(Tensor::from({1}, {0}), true);
+  (sum(a * Var(Tensor::from({2}, {3.f, 0.f}))) + sum(b * 4.f)).backward();  // grads (3, 0), (4): norm 5
+  float n = clip_grad_norm({a, b}, 1.f);
+  EXPECT_NEAR(n, 5.f, 1e-6);
+  EXPECT_NEAR(a.grad().data()[0], 0.6f, 1e-5);
+  EXPECT_NEAR(b.grad().data()[0], 0.8f, 1e-5);
+  EXPECT_NEAR(clip_grad_norm({a, b}, 10.f), 1.f, 1e-5);  // below the limit: unchanged
+  EXPECT_NEAR(a.grad().data()[0], 0.6f, 1e-5);
+}
+
+TEST(NnOptim, ManualSeedIsRepeatable) {
+  manual_seed(42);
+  float a = global_rng().normal();
+  manual_seed(42);
+  EXPECT_EQ(global_rng().normal(), a);
+}
+
+TEST(NnCheckpoint, RoundTripAndResumeMatchesUninterrupted) {
+  auto train = [](TinyNet& net, Adam& opt, int steps, uint64_t seed) {
+    Rng data(seed);
+    for (int s = 0; s < steps; ++s) {
+      Tensor x = Tensor::uniform({16, 2}, data, -1, 1);
+      opt.zero_grad();
+      mse(net(Var(x)), Var(Tensor::zeros({16, 1}))).backward();
+      opt.step();
+    }
+  };
+  fs::path path = tmpdir() / "resume.ckpt";
+  Rng r(5);
+  TinyNet ref(r);
+  Adam ref_opt(ref.named_parameters());
+  train(ref, ref_opt, 5, 1);
+  save_training_state(path, R"({"model":"tiny","hidden":8})", ref, &ref_opt);
+  train(ref, ref_opt, 5, 2);
+
+  Rng r2(99);
+  TinyNet resumed(r2);  // different init: everything must come from the file
+  Adam opt(resumed.named_parameters());
+  Checkpoint ck = load_checkpoint(path);
+  EXPECT_EQ(ck.config, R"({"model":"tiny","hidden":8})");
+  load_model(ck, resumed, path.string());
+  load_optimizer(ck, opt, path.string());
+  EXPECT_EQ(opt.steps(), 5);
+  train(resumed, opt, 5, 2);
+  auto pa = ref.parameters(), pb = resumed.parameters();
+  for (size_t i = 0; i < pa.size(); ++i) EXPECT_EQ(pa[i].value().to_vector(), pb[i].value().to_vector());
+}
+
+TEST(NnCheckpoint, DamagedOrMismatchedFilesAreClearErrors) {
+  fs::path path = tmpdir() / "damaged.ckpt";
+  Rng r(6);
+  TinyNet net(r);
+  save_training_state(path, "{}", net);
+  std::string bytes = funco::read_file(path);
+  auto expect_error = [&](const std::string& content, const std::string& what) {
+    fs::path p = tmpdir() / "bad.ckpt";
+    funco::write_file_atomic(p, content);
+    try {
+      load_checkpoint(p);
+      ADD_FAILURE() << "no error for " << what;
+    } catch (const funco::InputError& e) {
+      EXPECT_THAT(e.what(), HasSubstr(p.string())) << what;
+      EXPECT_THAT(e.what(), HasSubstr(what));
+    }
+  };
+  expect_error(bytes.substr(0, bytes.size() / 2), "checksum");
+  expect_error(bytes.substr(0, 10), "truncated");
+  std::string flipped = bytes;
+  flipped[bytes.size() / 2] ^= 0x40;
+  expect_error(flipped, "checksum");
+  std::string magic = bytes;
+  magic[0] = 'X';
+  expect_error(magic, "magic");
+  std::string ver = bytes;
+  ver[8] = 9;
+  expect_error(ver, "version");
+  EXPECT_THROW(load_checkpoint(tmpdir() / "missing.ckpt"), funco::InputError);
+  // A model of another size: the error names the file and the parameter.
+  Rng r2(7);
+  TinyNet bigger(r2, 16);
+  Checkpoint ck = load_checkpoint(path);
+  try {
+    load_model(ck, bigger, path.string());
+    ADD_FAILURE() << "shape mismatch accepted";
+  } catch (const funco::InputError& e) {
+    EXPECT_THAT(e.what(), HasSubstr(path.string()));
+    EXPECT_THAT(e.what(), HasSubstr("mlp.0.weight"));
+  }
+  Adam opt(net.named_parameters());
+  EXPECT_THROW(load_optimizer(ck, opt, path.string()), funco::InputError);  // saved without optimiser state
+}
+
+TEST(NnLearning, MlpFitsSmoothFunction) {
+  // f(x, y) = sin(πx)·cos(πy)/2 on [−1, 1]²; target variance ≈ 0.03. Stated goal: held-out MSE < 1e-3.
+  manual_seed(3);
+  Rng init(11), data(12);
+  MLP mlp({2, 64, 64, 1}, init, Activation::Tanh);
+  AdamOptions o;
+  o.lr = 3e-3f;
+  Adam opt(mlp.named_parameters(), o);
+  StepLR sched(opt, 500, 0.5f);
+  auto batch = [](Rng& r, int64_t n, Tensor& x, Tensor& y) {
+    x = Tensor::uniform({n, 2}, r, -1, 1);
+    y = Tensor::empty({n, 1});
+    for (int64_t i = 0; i < n; ++i)
+      y.data()[i] = 0.5f * std::sin(float(M_PI) * x.data()[2 * i]) * std::cos(float(M_PI) * x.data()[2 * i + 1]);
+  };
+  Tensor x, y;
+  for (int step = 0; step < 2000; ++step) {
+    batch(data, 128, x, y);
+    opt.zero_grad();
+    mse(mlp(Var(x)), Var(y)).backward();
+    opt.step();
+    if (step % 100 == 99) sched.step();
+  }
+  Rng test(13);
+  batch(test, 2000, x, y);
+  NoGradGuard ng;
+  float err = mse(mlp(Var(x)), Var(y)).item();
+  EXPECT_LT(err, 1e-3f);
+  RecordProperty("heldout_mse", std::to_string(err));
+}

@@ -1,0 +1,64 @@
+#pragma once
+// Optimisers for the autograd engine: Adam / AdamW, a step learning-rate schedule, global-norm
+// gradient clipping and the process-wide deterministic seed.
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "models/nn/modules.hpp"
+
+namespace funco::nn {
+
+// Process-wide generator for code that does not thread its own Rng; manual_seed makes runs repeatable.
+Rng& global_rng();
+void manual_seed(uint64_t seed);
+
+struct AdamOptions {
+  float lr = 1e-3f;
+  float beta1 = 0.9f, beta2 = 0.999f, eps = 1e-8f;
+  float weight_decay = 0.f;
+  bool decoupled = false;  // true = AdamW (decay applied to the weights, not the gradient)
+};
+
+class Adam {
+ public:
+  Adam(NamedParams params, AdamOptions opt = {});
+  void step();       // parameters without a gradient are skipped
+  void zero_grad();  // clears every parameter's gradient
+  float lr() const { return opt_.lr; }
+  void set_lr(float lr) { opt_.lr = lr; }
+  int64_t steps() const { return t_; }
+  const AdamOptions& options() const { return opt_; }
+  const NamedParams& params() const { return params_; }
+
+  // Moment estimates as named tensors ("m.<param>", "v.<param>") plus "step" and "lr" scalars.
+  std::vector<std::pair<std::string, Tensor>> state() const;
+  // Restores state(); throws InputError naming `where` on missing/mis-shaped entries.
+  void load_state(const std::vector<std::pair<std::string, Tensor>>& state, const std::string& where);
+
+ private:
+  NamedParams params_;
+  AdamOptions opt_;
+  std::vector<Tensor> m_, v_;
+  int64_t t_ = 0;
+};
+
+// lr = base · gamma^floor(epoch / step_size); call step() once per epoch.
+class StepLR {
+ public:
+  StepLR(Adam& opt, int64_t step_size, float gamma);
+  void step();
+  int64_t epoch() const { return epoch_; }
+  void set_epoch(int64_t e);
+
+ private:
+  Adam& opt_;
+  int64_t step_size_;
+  float gamma_, base_;
+  int64_t epoch_ = 0;
+};
+
+// Scales all gradients so their joint L2 norm is at most max_norm; returns the norm before clipping.
+float clip_grad_norm(const std::vector<Var>& params, float max_norm);
+
+}  // namespace funco::nn
