@@ -11,6 +11,8 @@ IkSolver::IkSolver(const HandModel& m, const FunctionalHand& fh, IkOptions opt)
   J_.resize(rows, cols), JtJ_.resize(cols, cols), A_.resize(cols, cols), Jpoint_.resize(3, cols);
   llt_ = Eigen::LLT<Eigen::MatrixXd>(cols);
   result_.q.resize(m.dof());
+  trial_.q.resize(m.dof());
+  q_start_.resize(m.dof());
 }
 
 // Fills r_ (and J_ when asked) at (T, q); returns the cost ½|r|².
@@ -42,8 +44,21 @@ const IkResult& IkSolver::solve(const std::vector<Eigen::Vector3d>& targets, con
                                 const Pose& T_w0, const Eigen::VectorXd& q0) {
   targets_ = &targets;
   weights_ = &weights;
+  run(T_w0, q0, result_);
+  for (double f : {0.5, 0.25, 0.75}) {
+    if (result_.rms_error <= opt_.restart_above) break;
+    q_start_ = m_.lower + f * (m_.upper - m_.lower);
+    run(result_.T_w, q_start_, trial_);
+    if (trial_.rms_error < result_.rms_error) std::swap(result_, trial_);
+  }
+  return result_;
+}
+
+void IkSolver::run(const Pose& T_w0, const Eigen::VectorXd& q0, IkResult& result) {
+  const auto& weights = *weights_;
+  const auto& targets = *targets_;
   Pose T = T_w0;
-  Eigen::VectorXd& q = result_.q;
+  Eigen::VectorXd& q = result.q;
   q = q0;
   double cost = evaluate(T, q, true);
   double lambda = opt_.initial_lambda;
@@ -78,8 +93,8 @@ const IkResult& IkSolver::solve(const std::vector<Eigen::Vector3d>& targets, con
       if (lambda > 1e12) break;
     }
   }
-  result_.T_w = T;
-  result_.iterations = it;
+  result.T_w = T;
+  result.iterations = it;
   // Unweighted RMS over the weighted parts.
   forward_kinematics(m_, T, q, ws_);
   double sum = 0;
@@ -89,8 +104,7 @@ const IkResult& IkSolver::solve(const std::vector<Eigen::Vector3d>& targets, con
       sum += (ws_.link[fh_.parts[i].frame_link] * fh_.parts[i].local.t - targets[i]).squaredNorm();
       ++n;
     }
-  result_.rms_error = n ? std::sqrt(sum / n) : 0;
-  return result_;
+  result.rms_error = n ? std::sqrt(sum / n) : 0;
 }
 
 }  // namespace funco

@@ -11,10 +11,14 @@
 namespace funco {
 
 struct IkOptions {
-  int max_iterations = 60;
+  int max_iterations = 200;
   double limit_weight = 3.0;     // weight of the hinge residual per radian (or metre) beyond a limit
   double initial_lambda = 1e-3;  // LM damping, relative to diag(JᵀJ)
   double tolerance = 1e-12;      // stop when the cost improves less than this
+  // Far from the start LM can settle in a local minimum (e.g. a spread joint turned the wrong way round):
+  // above this RMS error the solve is repeated from the joint range's quarter, middle and three-quarter points
+  // (wrist from the best result so far) and the best result is kept.
+  double restart_above = 2e-3;
 };
 
 struct IkResult {
@@ -34,6 +38,7 @@ class IkSolver {
 
  private:
   double evaluate(const Pose& T, const Eigen::VectorXd& q, bool jacobian);
+  void run(const Pose& T_w0, const Eigen::VectorXd& q0, IkResult& out);
 
   const HandModel& m_;
   const FunctionalHand& fh_;
@@ -44,7 +49,8 @@ class IkSolver {
   Eigen::VectorXd r_, r_saved_, g_, delta_, q_trial_;
   Eigen::MatrixXd J_, JtJ_, A_, Jpoint_;
   Eigen::LLT<Eigen::MatrixXd> llt_;
-  IkResult result_;
+  IkResult result_, trial_;
+  Eigen::VectorXd q_start_;
 };
 
 }  // namespace funco
