@@ -1,0 +1,98 @@
+#include "datasets/object/object_cache.hpp"
+
+#include <mutex>
+
+#include "pipeline/core/cache.hpp"
+#include "pipeline/core/error.hpp"
+#include "pipeline/core/io.hpp"
+#include "pipeline/core/parallel.hpp"
+#include "pipeline/core/progress.hpp"
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+namespace funco::object {
+
+static constexpr const char* kBlobKind = "funco.object";
+static constexpr uint32_t kBlobVersion = 1;
+
+json ObjectResult::to_json() const {
+  json j = {{"name", entry.name}, {"split", entry.split}, {"status", status}, {"rebuilt", rebuilt}};
+  if (!error.empty()) j["error"] = error;
+  if (status == "missing") j["mesh"] = entry.mesh_path.string();
+  for (const char* k : {"triangles", "volume", "mass", "scale", "sdf_resolution", "max_sdf_error", "mass_method", "voxel", "build_seconds"})
+    if (summary.contains(k)) j[k] = summary[k];
+  if (summary.contains("sdf_check")) j["sdf_sign_errors"] = summary["sdf_check"]["sign_errors"];
+  if (summary.contains("repair")) {
+    j["repairs"] = summary["repair"]["actions"];
+    j["inside_method"] = summary["repair"]["inside_method"];
+    j["closed_before_repair"] = summary["repair"]["closed_before"];
+  }
+  return j;
+}
+
+json object_cache_key(const fs::path& mesh_path, const ObjectBuildOptions& o) {
+  return {{"mesh_hash", hex64(hash_file(mesh_path))}, {"resolution", o.sdf.resolution}, {"padding", o.sdf.padding},
+          {"samples", o.samples}, {"density", o.density}, {"check_points", o.check_points}, {"seed", o.seed}};
+}
+
+ObjectModel load_object(const fs::path& cache_root, const ObjectEntry& e, const ObjectBuildOptions& opt,
+                                bool* rebuilt) {
+  if (!e.present) fail_input(e.mesh_path.string(), "mesh of object '" + e.name + "' is missing");
+  StageCache cache(cache_root, "objects", kObjectsStageVersion);
+  const json key = object_cache_key(e.mesh_path, opt);
+  const fs::path blob = cache.path(e.name, ".bin");
+  if (rebuilt) *rebuilt = false;
+  if (cache.fresh(e.name, key)) {
+    try {
+      return ObjectModel::deserialize(load_blob(blob, kBlobKind, kBlobVersion), blob.string());
+    } catch (const CorruptCache&) {
+      // fall through: rebuild
+    }
+  }
+  ObjectBuildOptions o = opt;
+  o.sdf.jobs = 1;
+  ObjectModel m = build_object_model(e.name, load_mesh(e.mesh_path), o);
+  fs::create_directories(cache.dir());
+  save_blob(blob, kBlobKind, kBlobVersion, m.serialize());
+  cache.commit(e.name, key, {blob});
+  if (rebuilt) *rebuilt = true;
+  return m;
+}
+
+ObjectModel load_object(const fs::path& cache_root, const fs::path& data_dir, const std::string& name,
+                                const ObjectBuildOptions& opt) {
+  return load_object(cache_root, find_object(data_dir, name), opt);
+}
+
+std::vector<ObjectResult> run_objects_stage(const fs::path& cache_root, const std::vector<ObjectEntry>& entries,
+                                            const ObjectsOptions& opt) {
+  std::vector<ObjectResult> results(entries.size());
+  if (opt.force) {
+    StageCache cache(cache_root, "objects", kObjectsStageVersion);
+    std::error_code ec;
+    for (const auto& e : entries) fs::remove(cache.manifest_path(e.name), ec);
+  }
+  Progress progress("objects", entries.size());
+  parallel_for(entries.size(), opt.jobs, [&](size_t i) {
+    ObjectResult& r = results[i];
+    r.entry = entries[i];
+    if (!r.entry.present) {
+      r.status = "missing";
+    } else {
+      try {
+        ObjectModel m = load_object(cache_root, r.entry, opt.build, &r.rebuilt);
+        r.summary = m.summary();
+        r.status = m.repair.repaired() ? "repaired" : "ok";
+      } catch (const std::exception& ex) {
+        r.status = "error";
+        r.error = ex.what();
+      }
+    }
+    progress.tick();
+  });
+  progress.finish();
+  return results;
+}
+
+}  // namespace funco::object

@@ -1,0 +1,143 @@
+// Mass properties against closed forms, repair of damaged primitives, mesh file I/O errors.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "models/object/exact.hpp"
+#include "models/object/mass.hpp"
+#include "models/object/mesh.hpp"
+#include "models/object/repair.hpp"
+#include "models/object/sdf.hpp"
+#include "pipeline/core/io.hpp"
+#include "pipeline/core/paths.hpp"
+
+using namespace funco;
+using namespace funco::object;
+
+static TriMesh translated(TriMesh m, const Eigen::Vector3d& t) {
+  for (auto& v : m.vertices) v += t;
+  return m;
+}
+
+TEST(MassProperties, BoxClosedFormWithOffset) {
+  const Eigen::Vector3d size(0.1, 0.2, 0.3), t(0.05, -0.02, 0.4);
+  auto mp = compute_mass_properties(translated(make_box(size), t), 500);
+  const double V = size.prod(), m = 500 * V;
+  EXPECT_NEAR(mp.volume, V, 1e-15);
+  EXPECT_NEAR(mp.mass, m, 1e-12);
+  EXPECT_LT((mp.com - t).norm(), 1e-12);
+  Eigen::Matrix3d I = Eigen::Matrix3d::Zero();
+  I(0, 0) = m / 12 * (size.y() * size.y() + size.z() * size.z());
+  I(1, 1) = m / 12 * (size.x() * size.x() + size.z() * size.z());
+  I(2, 2) = m / 12 * (size.x() * size.x() + size.y() * size.y());
+  EXPECT_LT((mp.inertia - I).norm(), 1e-12 * I.norm() + 1e-15);
+}
+
+TEST(MassProperties, CylinderPolyhedronExactVolumeAndNearInertia) {
+  const double r = 0.04, h = 0.12;
+  const int n = 128;
+  auto mp = compute_mass_properties(make_cylinder(r, h, n), 1000);
+  const double V = 0.5 * n * r * r * std::sin(2 * M_PI / n) * h;  // prism over the inscribed polygon
+  EXPECT_NEAR(mp.volume, V, 1e-14);
+  const double m = 1000 * M_PI * r * r * h;  // smooth cylinder, for the inertia comparison
+  EXPECT_NEAR(mp.inertia(2, 2), 0.5 * m * r * r, 2e-3 * 0.5 * m * r * r);
+  EXPECT_NEAR(mp.inertia(0, 0), m / 12 * (3 * r * r + h * h), 2e-3 * m / 12 * (3 * r * r + h * h));
+  EXPECT_NEAR(mp.inertia(0, 1), 0, 1e-12);
+}
+
+TEST(MassProperties, SphereAndGridIntegrationAgree) {
+  const double r = 0.05;
+  TriMesh s = make_sphere(r, 4);
+  auto mp = compute_mass_properties(s, 500);
+  const double V = 4.0 / 3.0 * M_PI * r * r * r;
+  EXPECT_NEAR(mp.volume, V, 3e-3 * V);
+  EXPECT_NEAR(mp.inertia(1, 1), 0.4 * 500 * V * r * r, 6e-3 * 0.4 * 500 * V * r * r);
+  // Second algorithm: midpoint integration of the SDF's inside set.
+  ExactSdf exact(s, InsideMethod::kRay);
+  SdfOptions opt;
+  opt.resolution = 48;
+  auto grid = build_sdf(s, exact, opt);
+  auto g = mass_properties_from_sdf(grid, 500, 2);
+  EXPECT_NEAR(g.volume, mp.volume, 0.01 * mp.volume);
+  EXPECT_LT(g.com.norm(), 1e-3 * r);
+  EXPECT_NEAR(g.inertia(0, 0), mp.inertia(0, 0), 0.02 * mp.inertia(0, 0));
+}
+
+TEST(Repair, ClosedPrimitiveIsUntouched) {
+  auto r = repair_mesh(make_sphere(0.03, 2));
+  EXPECT_FALSE(r.report.repaired());
+  EXPECT_TRUE(r.report.closed && r.report.bounds_volume);
+  EXPECT_EQ(r.report.inside, InsideMethod::kRay);
+}
+
+TEST(Repair, FillsHoleAndRestoresVolume) {
+  TriMesh box = make_box({0.1, 0.1, 0.1});
+  box.triangles.erase(box.triangles.begin(), box.triangles.begin() + 2);  // open the -z face
+  auto r = repair_mesh(box);
+  EXPECT_FALSE(r.report.closed_before);
+  EXPECT_EQ(r.report.holes_filled, 1u);
+  EXPECT_TRUE(r.report.closed);
+  EXPECT_EQ(r.report.inside, InsideMethod::kRay);
+  EXPECT_NEAR(compute_mass_properties(r.mesh).volume, 1e-3, 1e-15);
+}
+
+TEST(Repair, FlipsInwardMeshAndDropsFlatSliver) {
+  TriMesh box = make_box({0.1, 0.2, 0.1});
+  for (auto& t : box.triangles) std::swap(t[1], t[2]);
+  // A triangle and its reverse twin: closed, zero volume (as in several YCB meshes).
+  int b = int(box.vertices.size());
+  box.vertices.push_back({1, 1, 1}), box.vertices.push_back({1.01, 1, 1}), box.vertices.push_back({1, 1.01, 1});
+  box.triangles.push_back({b, b + 1, b + 2});
+  box.triangles.push_back({b, b + 2, b + 1});
+  auto r = repair_mesh(box);
+  EXPECT_TRUE(r.report.repaired());
+  EXPECT_EQ(r.report.components, 1u);
+  EXPECT_EQ(r.report.inside, InsideMethod::kRay);
+  EXPECT_NEAR(compute_mass_properties(r.mesh).volume, 0.002, 1e-15);
+}
+
+TEST(Repair, OverlappingComponentsUseWindingNumbersAndUnion) {
+  TriMesh a = make_box({0.1, 0.1, 0.1});
+  TriMesh b = translated(make_box({0.1, 0.1, 0.1}), {0.05, 0, 0});
+  int off = int(a.vertices.size());
+  a.vertices.insert(a.vertices.end(), b.vertices.begin(), b.vertices.end());
+  for (auto t : b.triangles) a.triangles.push_back({t[0] + off, t[1] + off, t[2] + off});
+  auto r = repair_mesh(a);
+  EXPECT_EQ(r.report.inside, InsideMethod::kWinding);
+  ExactSdf exact(r.mesh, r.report.inside);
+  EXPECT_TRUE(exact.inside({0.02, 0, 0}));   // inside both
+  EXPECT_TRUE(exact.inside({-0.04, 0, 0}));  // inside one only
+  EXPECT_FALSE(exact.inside({0.2, 0, 0}));
+  SdfOptions opt;
+  opt.resolution = 40;
+  auto mp = mass_properties_from_sdf(build_sdf(r.mesh, exact, opt));
+  EXPECT_NEAR(mp.volume, 0.15 * 0.1 * 0.1, 0.02 * 0.0015);  // the union, not the sum 0.002
+  EXPECT_NEAR(mp.com.x(), 0.025, 1e-3);
+}
+
+TEST(MeshIo, StlRoundTripWeldsVertices) {
+  auto dir = make_temp_dir("mesh_io");
+  TriMesh c = make_cylinder(0.02, 0.05, 16);
+  save_stl(dir / "c.stl", c);
+  TriMesh back = load_mesh(dir / "c.stl");
+  EXPECT_EQ(back.num_triangles(), c.num_triangles());
+  EXPECT_EQ(back.num_vertices(), c.num_vertices());
+  EXPECT_NEAR(compute_mass_properties(back).volume, compute_mass_properties(c).volume, 1e-12);
+}
+
+TEST(MeshIo, BadFilesNameTheFile) {
+  auto dir = make_temp_dir("mesh_bad");
+  try {
+    load_mesh(dir / "missing.stl");
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("missing.stl"), std::string::npos);
+  }
+  write_file_atomic(dir / "junk.stl", "this is not a mesh at all");
+  try {
+    load_mesh(dir / "junk.stl");
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("junk.stl"), std::string::npos);
+  }
+}
