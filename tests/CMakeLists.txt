@@ -38,3 +38,5 @@ funco_cli_test(unknown_hand 2 "hand 'nohand': no annotation" annotate --hand noh
 funco_cli_test(missing_annotation_file 2 "/nonexistent/x.yaml: file not found" annotate --hand /nonexistent/x.yaml --check)
 funco_cli_test(bad_option 2 "not expected" hands --no-such-option)
 funco_cli_test(unknown_bench 2 "unknown area" bench nosuch)
+funco_cli_test(objects_bad_name 2 "not of the form dataset\\+name" objects --object nonsense)
+funco_cli_test(cloud_missing_input 2 "/nonexistent/k.json: file not found" cloud --depth /nonexistent/missing.png --intrinsics /nonexistent/k.json --out /tmp/x.xyz)
