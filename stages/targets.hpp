@@ -1,0 +1,32 @@
+#pragma once
+// `targets` stage: grasp records -> per-grasp part poses (GraspTarget, DESIGN §6) via FK and the functional
+// parts, cached per (grasp file, hand). x0 is formed from them at training time against a reference pose.
+#include <filesystem>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "models/hand/targets.hpp"
+
+namespace funco {
+
+struct TargetSet {
+  std::string hand;
+  std::vector<std::string> objects;   // distinct objects of the hand's grasps
+  std::vector<double> object_scales;  // per object (m), DESIGN §6 normalisation
+  std::vector<int> object_of;         // per grasp: index into objects
+  std::vector<GraspTarget> targets;   // per grasp
+  bool rebuilt = false;
+};
+
+using ObjectScaleFn = std::function<double(const std::string& object)>;
+
+// One TargetSet per hand present in the grasp file (in order of first appearance).
+std::vector<TargetSet> run_targets_stage(const std::filesystem::path& cache_root, const std::filesystem::path& data_dir,
+                                         const std::filesystem::path& grasp_file, const ObjectScaleFn& object_scale,
+                                         bool force = false);
+
+void save_target_set(const std::filesystem::path& path, const TargetSet& t);
+TargetSet load_target_set(const std::filesystem::path& path);  // CorruptCache on damage
+
+}  // namespace funco
