@@ -1,0 +1,131 @@
+#pragma once
+// What the grasp simulator needs from an object: a signed distance (negative inside) with a CONTINUOUS
+// gradient field (CPodes stalls on a discontinuous normal field, DESIGN §9), mass properties at a density,
+// and a triangle mesh for rendering. Analytic shapes for tests and benchmarks; GridShape adapts the object
+// models' grid SDF (models/object/sdf.hpp, smooth_grad).
+#include <memory>
+#include <string>
+
+#include <Eigen/Core>
+
+#include "models/object/mass.hpp"
+#include "models/object/mesh.hpp"
+
+namespace funco::object {
+struct ObjectModel;
+}
+
+namespace funco::eval {
+
+struct ShapeMass {
+  double mass = 0;                                    // kg
+  Eigen::Vector3d com = Eigen::Vector3d::Zero();      // object frame
+  Eigen::Matrix3d inertia = Eigen::Matrix3d::Zero();  // about the COM, object axes (kg m^2)
+};
+
+class ContactShape {
+ public:
+  virtual ~ContactShape() = default;
+  // Signed distance at p (object frame) and a unit-length, continuous outward direction in grad.
+  virtual double sdf(const Eigen::Vector3d& p, Eigen::Vector3d& grad) const = 0;
+  double sdf(const Eigen::Vector3d& p) const {
+    Eigen::Vector3d g;
+    return sdf(p, g);
+  }
+  virtual ShapeMass mass(double density) const = 0;
+  virtual object::TriMesh mesh() const = 0;
+  // Radius of a ball about the object-frame origin containing the shape (broad phase).
+  virtual double bounding_radius() const = 0;
+  virtual std::string name() const = 0;
+};
+
+// Mass properties of {sdf < 0} by midpoint integration on an n^3 grid over the box [-r, r]^3
+// (r = bounding_radius), each cell weighted by its fraction inside estimated from the SDF value
+// (clamp(0.5 - d / h, 0, 1)), which makes the error O(h^2) on smooth surfaces.
+ShapeMass integrate_mass(const ContactShape& s, double density, int n = 96);
+
+class SphereShape : public ContactShape {
+ public:
+  explicit SphereShape(double radius);
+  double sdf(const Eigen::Vector3d& p, Eigen::Vector3d& grad) const override;
+  using ContactShape::sdf;
+  ShapeMass mass(double density) const override;  // closed form
+  object::TriMesh mesh() const override;
+  double bounding_radius() const override { return r_; }
+  std::string name() const override;
+
+ private:
+  double r_;
+};
+
+// Box of the given full size, centred at the origin, edges rounded with radius `rounding` (the SDF gradient
+// is continuous everywhere within `rounding` of the surface, i.e. for every penetration shallower than it).
+class BoxShape : public ContactShape {
+ public:
+  explicit BoxShape(const Eigen::Vector3d& size, double rounding = 0.004);
+  double sdf(const Eigen::Vector3d& p, Eigen::Vector3d& grad) const override;
+  using ContactShape::sdf;
+  ShapeMass mass(double density) const override;  // integrate_mass (rounded solid)
+  object::TriMesh mesh() const override;
+  double bounding_radius() const override { return half_.norm(); }
+  std::string name() const override;
+
+ private:
+  Eigen::Vector3d half_;
+  double r_;
+};
+
+// Capped cylinder along z, centred at the origin, rim rounded with radius `rounding`.
+class CylinderShape : public ContactShape {
+ public:
+  CylinderShape(double radius, double height, double rounding = 0.004);
+  double sdf(const Eigen::Vector3d& p, Eigen::Vector3d& grad) const override;
+  using ContactShape::sdf;
+  ShapeMass mass(double density) const override;  // integrate_mass (rounded solid)
+  object::TriMesh mesh() const override;
+  double bounding_radius() const override { return std::hypot(R_, H_); }
+  std::string name() const override;
+
+ private:
+  double R_, H_, r_;  // radius, half height, rounding
+};
+
+// A shape placed by a rigid transform: sdf_out(p) = sdf_in(T^-1 p). For tests of the frame handling.
+class TransformedShape : public ContactShape {
+ public:
+  TransformedShape(std::shared_ptr<const ContactShape> inner, const Eigen::Matrix3d& R, const Eigen::Vector3d& t);
+  double sdf(const Eigen::Vector3d& p, Eigen::Vector3d& grad) const override;
+  using ContactShape::sdf;
+  ShapeMass mass(double density) const override;
+  object::TriMesh mesh() const override;
+  double bounding_radius() const override { return inner_->bounding_radius() + t_.norm(); }
+  std::string name() const override { return inner_->name() + "@transformed"; }
+
+ private:
+  std::shared_ptr<const ContactShape> inner_;
+  Eigen::Matrix3d R_;
+  Eigen::Vector3d t_;
+};
+
+// Adapter for an object model built by models/object: the grid SDF with its C0 smooth gradient, mass
+// properties of the model (recomputed at `density` by scaling, since they are linear in it), its mesh.
+class GridShape : public ContactShape {
+ public:
+  explicit GridShape(std::shared_ptr<const object::ObjectModel> model);
+  double sdf(const Eigen::Vector3d& p, Eigen::Vector3d& grad) const override;
+  using ContactShape::sdf;
+  ShapeMass mass(double density) const override;
+  object::TriMesh mesh() const override;
+  double bounding_radius() const override { return radius_; }
+  std::string name() const override;
+
+ private:
+  std::shared_ptr<const object::ObjectModel> model_;
+  double radius_ = 0;
+};
+
+// "box", "sphere", "cylinder" with the toolkit's demo sizes (a 6 cm cube, r 3 cm sphere, r 3 cm x 10 cm
+// cylinder); InputError otherwise.
+std::shared_ptr<ContactShape> make_demo_shape(const std::string& kind);
+
+}  // namespace funco::eval

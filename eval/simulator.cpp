@@ -1,0 +1,425 @@
+#include "eval/simulator.hpp"
+
+#include <dlfcn.h>
+#include <time.h>
+
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <cstdlib>
+
+#include "eval/simbody_compat.hpp"
+
+#include "pipeline/core/error.hpp"
+#include "pipeline/core/parallel.hpp"
+#include "pipeline/core/progress.hpp"
+
+namespace funco::eval {
+
+using SimTK::Vec3;
+
+namespace {
+
+double thread_cpu_seconds() {
+  timespec ts;
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return double(ts.tv_sec) + 1e-9 * double(ts.tv_nsec);
+}
+
+Vec3 to_vec3(const Eigen::Vector3d& v) { return Vec3(v.x(), v.y(), v.z()); }
+Eigen::Vector3d to_eigen(const Vec3& v) { return {v[0], v[1], v[2]}; }
+
+SimTK::Transform to_transform(const Pose& p) {
+  SimTK::Mat33 R;
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) R(i, j) = p.R(i, j);
+  return SimTK::Transform(SimTK::Rotation(R), to_vec3(p.t));
+}
+
+SimTK::MassProperties to_mass_properties(double mass, const Eigen::Vector3d& com, const Eigen::Matrix3d& I_com) {
+  SimTK::Mat33 I;
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) I(i, j) = 0.5 * (I_com(i, j) + I_com(j, i));
+  // Simbody wants the inertia about the body origin; the parallel-axis shift is quadratic in the offset.
+  SimTK::Inertia central(I);
+  return SimTK::MassProperties(mass, to_vec3(com), central.shiftFromMassCenter(-to_vec3(com), mass));
+}
+
+bool finite(const Pose& p) { return p.R.allFinite() && p.t.allFinite(); }
+
+bool all_finite(const SimTK::Vector& y) {
+  for (int i = 0; i < y.size(); ++i)
+    if (!std::isfinite(y[i])) return false;
+  return true;
+}
+
+}  // namespace
+
+// Per-grasp-independent data derived once from the model: which Simbody body carries each link, body mass
+// properties, and the contact samples of every body in its frame.
+struct GraspSimulator::Impl {
+  struct BodyData {
+    int link = 0;                // the link whose frame is the body frame (root or a movable link)
+    int parent_body = -1;
+    SimTK::Transform X_parent_joint;  // parent body frame -> joint frame at zero joint value
+    Eigen::Vector3d axis = Eigen::Vector3d::UnitZ();
+    JointType type = JointType::Fixed;
+    int dof = -1;
+    double mult = 1, offset = 0;
+    double lo = 0, hi = 0;       // joint value limits
+    double mass = 0;
+    Eigen::Vector3d com = Eigen::Vector3d::Zero();
+    Eigen::Matrix3d inertia = Eigen::Matrix3d::Zero();
+    std::vector<Vec3> samples;   // body frame
+    Vec3 centre{0, 0, 0};
+    double radius = 0;           // bounding ball of the samples about centre
+  };
+  std::vector<BodyData> bodies;
+  std::vector<int> body_of_link;
+  std::vector<Pose> link_in_body;
+  std::vector<std::vector<Eigen::Vector3d>> link_samples;  // link frame, for the FK-based penetration check
+  int total_samples = 0;
+};
+
+namespace {
+
+// Point-vs-SDF penalty contact between every hand body and the object, plus the disturbance force.
+class ContactForce : public SimTK::Force::Custom::Implementation {
+ public:
+  ContactForce(const GraspSimulator::Impl& impl, const std::vector<SimTK::MobilizedBody>& mob, const SimTK::MobilizedBody& obj,
+               const ContactShape& shape, const SimOptions& opt, Vec3 com)
+      : impl_(impl), mob_(mob), obj_(obj), shape_(shape), opt_(opt), com_(com), shape_radius_(shape.bounding_radius()) {}
+
+  void set_disturbance(const Vec3& f) { disturbance_ = f; }
+  void set_deadline(double cpu_deadline) { deadline_ = cpu_deadline; }
+  bool expired() const { return expired_; }
+
+  void calcForce(const SimTK::State& s, SimTK::Vector_<SimTK::SpatialVec>& bodyForces, SimTK::Vector_<Vec3>&,
+                 SimTK::Vector&) const override {
+    if (expired_ || thread_cpu_seconds() > deadline_) {
+      expired_ = true;
+      return;
+    }
+    const SimTK::Transform& X_GO = obj_.getBodyTransform(s);
+    const SimTK::SpatialVec& V_GO = obj_.getBodyVelocity(s);
+    const SimTK::Rotation& R_GO = X_GO.R();
+    const Vec3 p_O = X_GO.p();
+    const SimTK::MobilizedBodyIndex oi = obj_.getMobilizedBodyIndex();
+    for (size_t b = 0; b < impl_.bodies.size(); ++b) {
+      const auto& bd = impl_.bodies[b];
+      if (bd.samples.empty()) continue;
+      const SimTK::Transform& X_GB = mob_[b].getBodyTransform(s);
+      if ((X_GB * bd.centre - p_O).norm() > bd.radius + shape_radius_) continue;  // broad phase
+      const SimTK::SpatialVec& V_GB = mob_[b].getBodyVelocity(s);
+      const SimTK::MobilizedBodyIndex bi = mob_[b].getMobilizedBodyIndex();
+      for (const Vec3& pB : bd.samples) {
+        Vec3 rB_G = X_GB.R() * pB;
+        Vec3 x_G = X_GB.p() + rB_G;
+        Vec3 rO_G = x_G - p_O;
+        Vec3 x_O = ~R_GO * rO_G;
+        Eigen::Vector3d g;
+        double d = shape_.sdf(Eigen::Vector3d(x_O[0], x_O[1], x_O[2]), g);
+        if (!(d < 0)) continue;
+        Vec3 n = R_GO * Vec3(g.x(), g.y(), g.z());
+        Vec3 v = (V_GB[1] + V_GB[0] % rB_G) - (V_GO[1] + V_GO[0] % rO_G);
+        double vn = SimTK::dot(v, n);  // > 0: separating
+        double fn = opt_.contact_stiffness * (-d) * (1 - opt_.contact_dissipation * vn);
+        if (fn <= 0) continue;
+        Vec3 vt = v - vn * n;
+        double vt2 = SimTK::dot(vt, vt);
+        Vec3 F = fn * n - (opt_.friction * fn / std::sqrt(vt2 + opt_.slip_velocity * opt_.slip_velocity)) * vt;
+        bodyForces[bi] += SimTK::SpatialVec(rB_G % F, F);
+        bodyForces[oi] -= SimTK::SpatialVec(rO_G % F, F);
+      }
+    }
+    if (disturbance_.normSqr() > 0) bodyForces[oi] += SimTK::SpatialVec((R_GO * com_) % disturbance_, disturbance_);
+  }
+  SimTK::Real calcPotentialEnergy(const SimTK::State&) const override { return 0; }
+
+ private:
+  const GraspSimulator::Impl& impl_;
+  const std::vector<SimTK::MobilizedBody>& mob_;
+  const SimTK::MobilizedBody& obj_;
+  const ContactShape& shape_;
+  const SimOptions& opt_;
+  Vec3 com_;
+  double shape_radius_;
+  Vec3 disturbance_{0, 0, 0};
+  double deadline_ = INFINITY;
+  mutable bool expired_ = false;  // sticky: once the budget is spent the result is discarded anyway
+};
+
+}  // namespace
+
+void closing_targets(const HandModel& m, const FunctionalHand& fh, const Eigen::VectorXd& q, double open_fraction,
+                     double squeeze_fraction, Eigen::VectorXd& outer, Eigen::VectorXd& inner) {
+  if (q.size() != m.dof()) fail_input("closing_targets", "q has " + std::to_string(q.size()) + " values, hand '" + m.name + "' has " + std::to_string(m.dof()) + " joints");
+  if (int(fh.roles.size()) != m.dof()) fail_input("closing_targets", "functional hand has " + std::to_string(fh.roles.size()) + " joint roles for " + std::to_string(m.dof()) + " joints");
+  Eigen::VectorXd qc = m.clamp(q);
+  outer = qc;
+  inner = qc;
+  for (int d = 0; d < m.dof(); ++d) {
+    const JointRole& r = fh.roles[d];
+    if (r.abduction || r.closing_sign == 0) continue;
+    double open = r.closing_sign > 0 ? m.lower[d] : m.upper[d];
+    double close = r.closing_sign > 0 ? m.upper[d] : m.lower[d];
+    outer[d] = qc[d] + open_fraction * (open - qc[d]);
+    inner[d] = qc[d] + squeeze_fraction * (close - qc[d]);
+  }
+}
+
+GraspSimulator::GraspSimulator(const HandModel& model, const FunctionalHand& functional, std::shared_ptr<const ContactShape> shape,
+                               SimOptions options)
+    : model_(model), fh_(functional), shape_(std::move(shape)), opt_(options), impl_(std::make_unique<Impl>()) {
+  if (!shape_) throw InputError("GraspSimulator: no object shape");
+  if (int(fh_.roles.size()) != model_.dof())
+    throw InputError("GraspSimulator: functional hand '" + fh_.hand + "' has " + std::to_string(fh_.roles.size()) +
+                     " joint roles but hand model '" + model_.name + "' has " + std::to_string(model_.dof()) + " joints");
+  if (model_.links.empty()) throw InputError("GraspSimulator: hand model '" + model_.name + "' has no links");
+  mass_ = shape_->mass(opt_.object_density);
+  if (!(mass_.mass > 0)) throw InputError("GraspSimulator: object '" + shape_->name() + "' has no positive mass");
+
+  Impl& I = *impl_;
+  const size_t L = model_.links.size();
+  I.body_of_link.assign(L, -1);
+  I.link_in_body.assign(L, Pose::identity());
+  I.link_samples.resize(L);
+  for (size_t li = 0; li < L; ++li) {
+    const Link& link = model_.links[li];
+    if (li == 0 || link.type != JointType::Fixed) {
+      Impl::BodyData bd;
+      bd.link = int(li);
+      if (li > 0) {
+        bd.parent_body = I.body_of_link[link.parent];
+        bd.X_parent_joint = to_transform(I.link_in_body[link.parent] * link.origin);
+        bd.axis = link.axis.normalized();
+        bd.type = link.type;
+        bd.dof = link.dof;
+        bd.mult = link.mult;
+        bd.offset = link.offset;
+        double a = link.mult * model_.lower[link.dof] + link.offset, b = link.mult * model_.upper[link.dof] + link.offset;
+        bd.lo = std::min(a, b);
+        bd.hi = std::max(a, b);
+      }
+      I.body_of_link[li] = int(I.bodies.size());
+      I.bodies.push_back(bd);
+    } else {
+      I.body_of_link[li] = I.body_of_link[link.parent];
+      I.link_in_body[li] = I.link_in_body[link.parent] * link.origin;
+    }
+  }
+  // Contact samples: ceil(area / spacing^2) per link (clamped), on the collision mesh (visual if none).
+  for (size_t li = 0; li < L; ++li) {
+    const Link& link = model_.links[li];
+    bool col = !link.collision.empty();
+    const TriMesh& mesh = col ? link.collision : link.visual;
+    if (mesh.empty()) continue;
+    int n = int(std::ceil(mesh.area() / (opt_.sample_spacing * opt_.sample_spacing)));
+    n = std::clamp(n, opt_.min_samples_per_link, opt_.max_samples_per_link);
+    auto samples = sample_surface(model_, n, opt_.sample_seed + 7919 * li, col, {int(li)});
+    auto& bd = I.bodies[I.body_of_link[li]];
+    for (auto& s : samples) {
+      I.link_samples[li].push_back(s.p);
+      bd.samples.push_back(to_vec3(I.link_in_body[li] * s.p));
+    }
+    I.total_samples += int(samples.size());
+  }
+  // Body mass: solid box over the body's geometry bounds at link_density, half filled (documented).
+  for (auto& bd : I.bodies) {
+    Eigen::Vector3d lo = Eigen::Vector3d::Constant(INFINITY), hi = -lo;
+    for (size_t li = 0; li < L; ++li) {
+      if (I.body_of_link[li] != &bd - I.bodies.data()) continue;
+      const Link& link = model_.links[li];
+      const TriMesh& mesh = link.collision.empty() ? link.visual : link.collision;
+      for (auto& v : mesh.V) {
+        Eigen::Vector3d p = I.link_in_body[li] * v;
+        lo = lo.cwiseMin(p);
+        hi = hi.cwiseMax(p);
+      }
+    }
+    Eigen::Vector3d size = (hi.array() >= lo.array()).all() ? Eigen::Vector3d(hi - lo) : Eigen::Vector3d::Constant(0.02);
+    size = size.cwiseMax(0.005);
+    bd.com = (hi.array() >= lo.array()).all() ? Eigen::Vector3d(0.5 * (hi + lo)) : Eigen::Vector3d::Zero();
+    bd.mass = std::max(opt_.min_link_mass, 0.5 * opt_.link_density * size.prod());
+    bd.inertia = Eigen::Matrix3d::Zero();
+    bd.inertia.diagonal() << size.y() * size.y() + size.z() * size.z(), size.x() * size.x() + size.z() * size.z(),
+        size.x() * size.x() + size.y() * size.y();
+    bd.inertia *= bd.mass / 12;
+    if (!bd.samples.empty()) {
+      Vec3 c(0, 0, 0);
+      for (auto& p : bd.samples) c += p;
+      bd.centre = c / double(bd.samples.size());
+      for (auto& p : bd.samples) bd.radius = std::max(bd.radius, (p - bd.centre).norm());
+    }
+  }
+}
+
+GraspSimulator::~GraspSimulator() = default;
+
+int GraspSimulator::sample_count() const { return impl_->total_samples; }
+
+double GraspSimulator::penetration(const Pose& T_w, const Eigen::VectorXd& q) const {
+  FkWorkspace ws(model_);
+  forward_kinematics(model_, T_w, q, ws);
+  double deepest = 0;
+  for (size_t li = 0; li < model_.links.size(); ++li)
+    for (auto& p : impl_->link_samples[li]) deepest = std::max(deepest, -shape_->sdf(ws.link[li] * p));
+  return deepest;
+}
+
+double GraspSimulator::signed_penetration(const Pose& T_w, const Eigen::VectorXd& q, const std::vector<int>& links) const {
+  FkWorkspace ws(model_);
+  forward_kinematics(model_, T_w, q, ws);
+  double deepest = -INFINITY;
+  for (int li : links)
+    for (auto& p : impl_->link_samples.at(size_t(li))) deepest = std::max(deepest, -shape_->sdf(ws.link[li] * p));
+  return deepest;
+}
+
+SimResult GraspSimulator::simulate(const Pose& T_w, const Eigen::VectorXd& q) const {
+  const double cpu0 = thread_cpu_seconds();
+  SimResult res;
+  auto done = [&](const std::string& why) {
+    res.failure = why;
+    res.success = why.empty();
+    res.cpu_seconds = thread_cpu_seconds() - cpu0;
+    return res;
+  };
+  if (q.size() != model_.dof()) return done("bad input: q has " + std::to_string(q.size()) + " values, expected " + std::to_string(model_.dof()));
+  if (!q.allFinite() || !finite(T_w)) return done("nan input");
+  Eigen::VectorXd outer, inner;
+  closing_targets(model_, fh_, q, opt_.open_fraction, opt_.squeeze_fraction, outer, inner);
+  res.start_penetration = penetration(T_w, outer);
+  if (res.start_penetration > opt_.start_penetration) return done("penetration at start");
+
+  const Impl& I = *impl_;
+  SimTK::MultibodySystem system;
+  SimTK::SimbodyMatterSubsystem matter(system);
+  SimTK::GeneralForceSubsystem forces(system);
+  std::vector<SimTK::MobilizedBody> mob(I.bodies.size());
+  for (size_t b = 0; b < I.bodies.size(); ++b) {
+    const auto& bd = I.bodies[b];
+    SimTK::Body::Rigid body(to_mass_properties(bd.mass, bd.com, bd.inertia));
+    if (b == 0) {
+      mob[b] = SimTK::MobilizedBody::Weld(matter.Ground(), to_transform(T_w), body, SimTK::Transform());
+      continue;
+    }
+    // Pin turns about z, Slider moves along x of its F/M frames: align that axis with the joint axis.
+    bool pin = bd.type == JointType::Revolute;
+    SimTK::Rotation align(SimTK::UnitVec3(to_vec3(bd.axis)), SimTK::CoordinateAxis(pin ? 2 : 0));
+    SimTK::Transform X_PF = bd.X_parent_joint * SimTK::Transform(align), X_BM(align);
+    if (pin) mob[b] = SimTK::MobilizedBody::Pin(mob[bd.parent_body], X_PF, body, X_BM);
+    else mob[b] = SimTK::MobilizedBody::Slider(mob[bd.parent_body], X_PF, body, X_BM);
+    // Mimic joints are position-controlled to the mimicked set-point (same gains), not rigidly coupled.
+    double target = bd.mult * inner[bd.dof] + bd.offset;
+    SimTK::Force::MobilityLinearSpring(forces, mob[b], SimTK::MobilizerQIndex(0), opt_.joint_stiffness, target);
+    SimTK::Force::MobilityLinearDamper(forces, mob[b], SimTK::MobilizerUIndex(0), opt_.joint_damping);
+    SimTK::Force::MobilityLinearStop(forces, mob[b], SimTK::MobilizerQIndex(0), opt_.joint_stop_stiffness,
+                                     opt_.joint_stop_dissipation, bd.lo, bd.hi);
+  }
+  SimTK::MobilizedBody::Free object(matter.Ground(), SimTK::Transform(),
+                                    SimTK::Body::Rigid(to_mass_properties(mass_.mass, mass_.com, mass_.inertia)),
+                                    SimTK::Transform());
+  auto* contact = new ContactForce(I, mob, object, *shape_, opt_, to_vec3(mass_.com));
+  SimTK::Force::Custom(forces, contact);  // the force subsystem owns `contact`
+  contact->set_deadline(cpu0 + opt_.cpu_budget);
+  system.realizeTopology();
+  SimTK::State state = system.getDefaultState();
+  for (size_t b = 1; b < I.bodies.size(); ++b) {
+    const auto& bd = I.bodies[b];
+    mob[b].setOneQ(state, 0, std::clamp(bd.mult * outer[bd.dof] + bd.offset, bd.lo, bd.hi));
+  }
+
+  auto count_contacts = [&](const SimTK::State& s, int* links) {
+    system.realize(s, SimTK::Stage::Position);
+    const SimTK::Transform X_OG = ~object.getBodyTransform(s);
+    int n = 0;
+    std::vector<char> touched(model_.links.size(), 0);
+    for (size_t b = 0; b < I.bodies.size(); ++b) {
+      const SimTK::Transform X_OB = X_OG * mob[b].getBodyTransform(s);
+      for (size_t li = 0; li < model_.links.size(); ++li) {
+        if (I.body_of_link[li] != int(b)) continue;
+        for (auto& p : I.link_samples[li])
+          if (shape_->sdf(to_eigen(X_OB * to_vec3(I.link_in_body[li] * p))) < 0) {
+            ++n;
+            touched[li] = 1;
+          }
+      }
+    }
+    if (links) *links = int(std::count(touched.begin(), touched.end(), 1));
+    return n;
+  };
+
+  SimTK::CPodesIntegrator integ(system, SimTK::CPodes::BDF, SimTK::CPodes::Newton);
+  integ.setAccuracy(opt_.accuracy);
+  // Effectively no internal step limit (CPodes prints an error line whenever its mxstep is hit); the contact
+  // force watches the CPU budget instead and switches itself off once it is spent, so a stall still ends.
+  integ.setInternalStepLimit(100000000);
+  const Vec3 dirs[6] = {Vec3(1, 0, 0), Vec3(0, 1, 0), Vec3(0, 0, 1), Vec3(-1, 0, 0), Vec3(0, -1, 0), Vec3(0, 0, -1)};
+  Vec3 p_close(0, 0, 0);
+  double t = 0;
+  try {
+    for (int phase = 0; phase < 7; ++phase) {
+      contact->set_disturbance(phase == 0 ? Vec3(0, 0, 0) : opt_.disturb_accel * mass_.mass * dirs[phase - 1]);
+      const double t_end = opt_.close_seconds + (phase == 0 ? 0 : phase * opt_.disturb_seconds);
+      // Re-initialise at each phase start: the force is discontinuous there, the multistep history is not valid.
+      integ.initialize(phase == 0 ? state : SimTK::State(integ.getState()));
+      while (integ.getTime() < t_end - 1e-12) {
+        double t_report = std::min(integ.getTime() + opt_.report_interval, t_end);
+        integ.stepTo(t_report, t_end);
+        const SimTK::State& s = integ.getState();
+        t = s.getTime();
+        res.steps = integ.getNumStepsTaken();
+        if (!all_finite(s.getY())) return res.simulated_seconds = t, done("nan");
+        Vec3 p = object.getBodyOriginLocation(s);
+        if (p.norm() > opt_.explode_distance) return res.simulated_seconds = t, done("exploded");
+        if (contact->expired() || thread_cpu_seconds() - cpu0 > opt_.cpu_budget) return res.simulated_seconds = t, done("timeout");
+        if (integ.isSimulationOver() && integ.getTime() < t_end - 1e-12)
+          return res.simulated_seconds = t, done("integrator failure: " + integ.getTerminationReasonString(integ.getTerminationReason()));
+      }
+      if (phase == 0) {
+        const SimTK::State& s = integ.getState();
+        p_close = object.getBodyOriginLocation(s);
+        res.closing_displacement = p_close.norm();
+        res.contacts_after_closing = count_contacts(s, &res.links_in_contact);
+      }
+    }
+  } catch (const std::exception& e) {
+    res.simulated_seconds = t;
+    return done(std::string("integrator failure: ") + e.what());
+  }
+  const SimTK::State& s = integ.getState();
+  res.simulated_seconds = s.getTime();
+  Vec3 p_end = object.getBodyOriginLocation(s);
+  res.final_position = to_eigen(p_end);
+  const SimTK::Rotation& R = object.getBodyRotation(s);
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) res.final_rotation(i, j) = R.asMat33()(i, j);
+  res.displacement = (p_end - p_close).norm();
+  res.contacts_final = count_contacts(s, nullptr);
+  if (!(res.displacement <= opt_.success_displacement)) return done("displaced");
+  if (opt_.filter_mode && !(res.final_position.norm() <= opt_.filter_position)) return done("off origin");
+  return done("");
+}
+
+void pin_blas_threads() {
+  setenv("OPENBLAS_NUM_THREADS", "1", 0);
+  using SetThreads = void (*)(int);
+  if (auto f = reinterpret_cast<SetThreads>(dlsym(RTLD_DEFAULT, "openblas_set_num_threads"))) f(1);
+}
+
+std::vector<SimResult> evaluate_grasps(const GraspSimulator& sim, const std::vector<GraspInput>& grasps, int jobs,
+                                       const std::string& label) {
+  pin_blas_threads();
+  std::vector<SimResult> out(grasps.size());
+  std::unique_ptr<Progress> progress;
+  if (!label.empty()) progress = std::make_unique<Progress>(label, grasps.size());
+  parallel_for(grasps.size(), jobs, [&](size_t i) {
+    out[i] = sim.simulate(grasps[i].T_w, grasps[i].q);
+    if (progress) progress->tick();
+  });
+  if (progress) progress->finish();
+  return out;
+}
+
+}  // namespace funco::eval

@@ -1,0 +1,125 @@
+#pragma once
+// The D(R,O) grasp evaluation protocol in Simbody (DESIGN §9; choices measured in docs/simulation.md):
+// hand links as bodies, the root welded to Ground at T_w (Ground frame = object frame), every joint
+// position-controlled (MobilityLinearSpring + MobilityLinearDamper, limits by MobilityLinearStop), the object
+// a free body at the origin, contact by a Force::Custom: hand surface samples against the object SDF with
+// Hunt-Crossley normal force and regularised Coulomb friction, integrated by CPodes (implicit BDF).
+// Closing rule from the hand's functional annotation: roles[d].closing_sign, abduction joints held.
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "eval/contact_shape.hpp"
+#include "models/hand/functional.hpp"
+#include "models/hand/hand_model.hpp"
+#include "models/hand/pose.hpp"
+
+namespace funco::eval {
+
+struct SimOptions {
+  // Protocol (DESIGN §9).
+  double object_density = 500;       // kg/m^3
+  double joint_stiffness = 1000;     // N m / rad (N / m for prismatic joints)
+  double joint_damping = 200;        // N m s / rad
+  double open_fraction = 0.25;       // outer = q + open_fraction * (open limit - q)
+  double squeeze_fraction = 0.15;    // inner = q + squeeze_fraction * (closing limit - q)
+  double close_seconds = 1.0;
+  double disturb_seconds = 1.0;      // per direction: +x, +y, +z, -x, -y, -z
+  double disturb_accel = 0.5;        // force = disturb_accel * object mass (N)
+  double success_displacement = 0.02;  // m, object displacement over the disturbance phases
+  bool filter_mode = false;          // also require |final object position| <= filter_position
+  double filter_position = 0.05;
+  // Contact model.
+  double friction = 3.0;
+  double contact_stiffness = 2e5;    // N/m per sample point (>= 1e5, DESIGN §9)
+  double contact_dissipation = 1.0;  // Hunt-Crossley c (s/m): f_n = k d (1 + c d_dot)
+  double slip_velocity = 5e-3;       // m/s, friction regularisation: f_t = mu f_n v / sqrt(v^2 + vs^2)
+  double sample_spacing = 0.008;     // m, hand surface samples: ceil(area / spacing^2) per link, clamped
+  int min_samples_per_link = 40, max_samples_per_link = 150;
+  uint64_t sample_seed = 11;
+  double link_density = 1000;        // kg/m^3 of each link's collision bounding box (x 0.5 fill)
+  double min_link_mass = 0.005;      // kg
+  double joint_stop_stiffness = 1e4;  // MobilityLinearStop, N m / rad
+  double joint_stop_dissipation = 1.0;
+  // Integration.
+  double accuracy = 1e-3;
+  double report_interval = 0.05;     // s: NaN / explosion / CPU budget checks happen at every report
+  double start_penetration = 0.005;  // m: deeper hand-object overlap at the outer state fails at once
+  double explode_distance = 10.0;    // m: object farther than this from the origin = exploded (a free
+                                     // object under the six disturbances ends 2.6 m away)
+  double cpu_budget = 20.0;          // CPU seconds per grasp before it is stopped ("timeout")
+};
+
+struct SimResult {
+  bool success = false;
+  std::string failure;                 // empty on success: "nan input", "penetration at start", "nan",
+                                       // "exploded", "timeout", "integrator failure: ...", "displaced", "off origin"
+  double displacement = NAN;           // |p_end - p_after_closing| (m)
+  double closing_displacement = NAN;   // |p_after_closing| (m)
+  Eigen::Vector3d final_position = Eigen::Vector3d::Constant(NAN);  // object origin, object (= Ground) frame
+  Eigen::Matrix3d final_rotation = Eigen::Matrix3d::Constant(NAN);
+  double start_penetration = 0;        // deepest hand sample inside the object at the outer state (m)
+  int contacts_after_closing = 0;      // penetrating sample points
+  int links_in_contact = 0;            // links with at least one penetrating sample after closing
+  int contacts_final = 0;
+  double simulated_seconds = 0;
+  double cpu_seconds = 0;
+  long steps = 0;                      // internal integrator steps
+};
+
+// Outer (start) and inner (set-point) joint vectors of the closing rule, clamped to the limits.
+void closing_targets(const HandModel& m, const FunctionalHand& fh, const Eigen::VectorXd& q, double open_fraction,
+                     double squeeze_fraction, Eigen::VectorXd& outer, Eigen::VectorXd& inner);
+
+class GraspSimulator {
+ public:
+  // The model, functional hand and shape must outlive the simulator. Throws InputError when the functional
+  // hand does not match the model.
+  GraspSimulator(const HandModel& model, const FunctionalHand& functional, std::shared_ptr<const ContactShape> shape,
+                 SimOptions options = {});
+  ~GraspSimulator();
+  GraspSimulator(const GraspSimulator&) = delete;
+  GraspSimulator& operator=(const GraspSimulator&) = delete;
+
+  // Runs the whole protocol for one grasp; never throws for a bad grasp (the failure names why).
+  // Thread-safe: concurrent calls build their own Simbody systems.
+  SimResult simulate(const Pose& T_w, const Eigen::VectorXd& q) const;
+
+  // Deepest penetration (>= 0) of the hand samples into the object for this FK state.
+  double penetration(const Pose& T_w, const Eigen::VectorXd& q) const;
+  // Largest sdf-depth (negative: clearance) of the samples of the given links only.
+  double signed_penetration(const Pose& T_w, const Eigen::VectorXd& q, const std::vector<int>& links) const;
+  const HandModel& model() const { return model_; }
+  const FunctionalHand& functional() const { return fh_; }
+  const ContactShape& shape() const { return *shape_; }
+  int sample_count() const;
+  const SimOptions& options() const { return opt_; }
+  const ShapeMass& object_mass() const { return mass_; }
+
+  struct Impl;
+
+ private:
+  const HandModel& model_;
+  const FunctionalHand& fh_;
+  std::shared_ptr<const ContactShape> shape_;
+  SimOptions opt_;
+  ShapeMass mass_;
+  std::unique_ptr<Impl> impl_;
+};
+
+struct GraspInput {
+  Pose T_w;
+  Eigen::VectorXd q;
+};
+
+// Simulates every grasp, `jobs` in parallel (0 = all cores), deterministic per grasp, with a Progress bar
+// labelled `label` (none when empty). Pins the BLAS used by Simbody to one thread first.
+std::vector<SimResult> evaluate_grasps(const GraspSimulator& sim, const std::vector<GraspInput>& grasps, int jobs = 0,
+                                       const std::string& label = "simulate");
+
+// Best effort: one BLAS thread for Simbody's LAPACK calls (OpenBLAS if that is what is loaded).
+void pin_blas_threads();
+
+}  // namespace funco::eval

@@ -1,0 +1,39 @@
+// The generic approach-grasp constructor on the parametric hand and, with the data folder, a real hand.
+#include <gtest/gtest.h>
+
+#include "datasets/hand/hand_registry.hpp"
+#include "eval/grasp_seed.hpp"
+#include "tests/eval/grasp_builder.hpp"
+#include "tests/support/support.hpp"
+
+namespace funco::eval {
+namespace {
+
+TEST(Seed, ApproachGraspTouchesWithoutDeepPenetration) {
+  auto h = test::make_parametric();
+  GraspSimulator sim(h.model, h.functional, std::make_shared<CylinderShape>(0.025, 0.07));
+  auto g = approach_grasp(sim);
+  double pen = sim.penetration(g.T_w, g.q);
+  EXPECT_GT(pen, 0);       // fingers touch
+  EXPECT_LT(pen, 0.01);    // ... without burying themselves
+  Eigen::VectorXd outer, inner;
+  closing_targets(h.model, h.functional, g.q, 0.25, 0.15, outer, inner);
+  EXPECT_LE(sim.penetration(g.T_w, outer), sim.options().start_penetration);
+}
+
+TEST(Seed, AllegroOnABoxRunsTheProtocol) {
+  FUNCO_REQUIRE_DATA();
+  auto hand = load_hand(funco::test::data_dir(), "allegro");
+  GraspSimulator sim(hand.model, hand.functional, std::make_shared<BoxShape>(Eigen::Vector3d::Constant(0.05)));
+  auto g = approach_grasp(sim);
+  auto r = sim.simulate(g.T_w, g.q);
+  // A smoke test: the protocol runs to the end (success depends on this naive seed), deterministically.
+  EXPECT_TRUE(r.success || r.failure == "displaced") << r.failure;
+  EXPECT_NEAR(r.simulated_seconds, 7.0, 1e-9);
+  std::printf("allegro/box: %s displacement %.4g m, links in contact %d, cpu %.3f s\n", r.success ? "held" : r.failure.c_str(),
+              r.displacement, r.links_in_contact, r.cpu_seconds);
+  EXPECT_NEAR(sim.simulate(g.T_w, g.q).displacement, r.displacement, 1e-9);
+}
+
+}  // namespace
+}  // namespace funco::eval
