@@ -1,11 +1,17 @@
 // `funco eval --demo`: runs the Simbody grasp protocol on a constructed grasp (the hand's palm facing an
 // analytic shape, fingers closed until they touch) and prints the result. `funco bench eval`: CPU seconds
 // per simulated grasp (7 s of protocol) against the goal of 0.2 s per grasp per core.
-// Grasp files (`--grasps FILE`) come with the grasp-file format of datasets/grasps.
+// `funco eval --grasps FILE`: every grasp of a grasp file (docs/formats.md), grouped by hand x object,
+// simulated on both cores; per-grasp results (optionally to --out CSV) and success/diversity aggregates.
 #include <cstdio>
 #include <sstream>
 
+#include <map>
+
+#include "datasets/grasps/text_io.hpp"
 #include "datasets/hand/hand_registry.hpp"
+#include "datasets/object/object_cache.hpp"
+#include "pipeline/core/io.hpp"
 #include "eval/grasp_seed.hpp"
 #include "eval/metrics.hpp"
 #include "eval/simulator.hpp"
@@ -30,22 +36,108 @@ nlohmann::json to_json(const eval::SimResult& r) {
           {"cpu_s", r.cpu_seconds}};
 }
 
-Registrar reg("eval", "simulate grasps with the D(R,O) protocol (Simbody); --demo: a constructed grasp on a shape",
+// Objects named "shape+box|sphere|cylinder" are the analytic demo shapes; others come from the objects stage.
+std::shared_ptr<const eval::ContactShape> object_shape(const Globals& g, const std::string& name) {
+  if (name.rfind("shape+", 0) == 0) return eval::make_demo_shape(name.substr(6));
+  auto model = std::make_shared<const object::ObjectModel>(object::load_object(g.cache_dir(), g.data_dir(), name));
+  return std::make_shared<eval::GridShape>(model);
+}
+
+void eval_file(const Globals& g, const std::string& file, bool filter, const std::string& out_csv) {
+  auto records = grasps::read_grasps(file);
+  if (records.empty()) throw InputError(file + ": no grasps");
+  std::map<std::pair<std::string, std::string>, std::vector<size_t>> groups;  // (hand, object) -> records
+  for (size_t i = 0; i < records.size(); ++i) groups[{records[i].hand, records[i].object}].push_back(i);
+  std::vector<eval::SimResult> results(records.size());
+  std::map<std::string, LoadedHand> hands;
+  eval::SimOptions opt;
+  opt.filter_mode = filter;
+  for (auto& [key, idx] : groups) {
+    auto& [hand, object] = key;
+    if (!hands.count(hand)) hands.emplace(hand, load_hand(hand == "parametric" ? g.optional_data_dir() : g.data_dir(), hand));
+    const LoadedHand& h = hands.at(hand);
+    eval::GraspSimulator sim(h.model, h.functional, object_shape(g, object), opt);
+    std::vector<eval::GraspInput> in;
+    for (size_t i : idx) {
+      if (records[i].q.size() != h.model.dof())
+        throw InputError(file + ": record " + std::to_string(i + 1) + ": hand '" + hand + "' has " +
+                         std::to_string(h.model.dof()) + " joints, the record gives " + std::to_string(records[i].q.size()));
+      in.push_back({Pose::from(records[i].T_w), records[i].q});
+    }
+    auto r = eval::evaluate_grasps(sim, in, g.jobs, hand + "/" + object);
+    for (size_t k = 0; k < idx.size(); ++k) results[idx[k]] = r[k];
+  }
+  std::vector<std::string> hand_of, object_of;
+  for (auto& r : records) hand_of.push_back(r.hand), object_of.push_back(r.object);
+  auto summary = eval::summarize_success(hand_of, object_of, results);
+  nlohmann::json out = {{"grasps", file}, {"mode", filter ? "filter" : "validate"}, {"count", records.size()},
+                        {"mean_success_over_hands", summary.mean_over_hands}, {"per_hand", nlohmann::json::object()},
+                        {"per_hand_object", nlohmann::json::array()}, {"results", nlohmann::json::array()}};
+  std::ostringstream text, csv;
+  csv << "hand,object,success,failure,displacement_m,final_x,final_y,final_z,links_in_contact,cpu_s\n";
+  for (size_t i = 0; i < records.size(); ++i) {
+    const auto& r = results[i];
+    out["results"].push_back(to_json(r));
+    csv << records[i].hand << "," << records[i].object << "," << r.success << "," << r.failure << "," << r.displacement << ","
+        << r.final_position.x() << "," << r.final_position.y() << "," << r.final_position.z() << "," << r.links_in_contact
+        << "," << r.cpu_seconds << "\n";
+  }
+  for (auto& [hand, rate] : summary.per_hand) {
+    std::vector<Pose> T;
+    std::vector<Eigen::VectorXd> q;
+    std::vector<eval::SimResult> rs;
+    for (size_t i = 0; i < records.size(); ++i)
+      if (records[i].hand == hand) T.push_back(Pose::from(records[i].T_w)), q.push_back(records[i].q), rs.push_back(results[i]);
+    double div = eval::diversity(T, q, rs);
+    out["per_hand"][hand] = {{"success", rate}, {"diversity", std::isfinite(div) ? nlohmann::json(div) : nlohmann::json(nullptr)}};
+    char line[200];
+    std::snprintf(line, sizeof line, "%-16s success %6.2f %%  diversity %.4f\n", hand.c_str(), 100 * rate, div);
+    text << line;
+  }
+  for (auto& [key, rate] : summary.per_hand_object)
+    out["per_hand_object"].push_back({{"hand", key.first}, {"object", key.second}, {"grasps", rate.grasps}, {"successes", rate.successes}});
+  auto dq = eval::displacement_quantiles(results);
+  out["displacement_m"] = {{"n", dq.n}, {"median", std::isfinite(dq.median) ? nlohmann::json(dq.median) : nlohmann::json(nullptr)},
+                           {"p90", std::isfinite(dq.p90) ? nlohmann::json(dq.p90) : nlohmann::json(nullptr)}};
+  text << "mean over hands: " << 100 * summary.mean_over_hands << " % of " << records.size() << " grasps\n";
+  if (!out_csv.empty()) {
+    write_file_atomic(out_csv, csv.str());
+    text << "per-grasp results: " << out_csv << "\n";
+  }
+  emit(g, out, text.str());
+}
+
+Registrar reg("eval", "simulate grasps with the D(R,O) protocol (Simbody): --grasps FILE, or --demo on a shape",
               [](CLI::App& sub, Globals& g) {
-  static std::string hand = "parametric", shape = "box";
+  static std::string hand = "parametric", shape = "box", file, mode = "validate", out_csv, save;
   static bool demo = false, filter = false;
-  sub.add_option("--hand", hand, "hand name (registered) or 'parametric'");
-  sub.add_option("--shape", shape, "box | sphere | cylinder");
+  sub.add_option("--grasps", file, "grasp file (.csv, .jsonl, .fgs, D(R,O) .pt; docs/formats.md)");
+  sub.add_option("--mode", mode, "validate | filter (filter also needs |final position| <= 5 cm)")
+      ->check(CLI::IsMember({"validate", "filter"}));
+  sub.add_option("--out", out_csv, "write per-grasp results as CSV");
+  sub.add_option("--hand", hand, "with --demo: hand name (registered) or 'parametric'");
+  sub.add_option("--shape", shape, "with --demo: box | sphere | cylinder");
   sub.add_flag("--demo", demo, "simulate one grasp constructed by the approach seed");
-  sub.add_flag("--filter", filter, "filter mode: also require |final position| <= 5 cm");
+  sub.add_flag("--filter", filter, "same as --mode filter");
+  sub.add_option("--save", save, "with --demo: also write the constructed grasp as a grasp file");
   sub.callback([&g] {
-    if (!demo) throw InputError("eval: grasp files are not supported yet; use --demo");
+    if (!file.empty()) return eval_file(g, file, filter || mode == "filter", out_csv);
+    if (!demo) throw InputError("eval: give --grasps FILE or --demo");
     auto data = hand == "parametric" ? std::filesystem::path() : g.data_dir();
     auto h = load_hand(data, hand);
     eval::SimOptions opt;
     opt.filter_mode = filter;
     eval::GraspSimulator sim(h.model, h.functional, eval::make_demo_shape(shape), opt);
     auto grasp = eval::approach_grasp(sim);
+    if (!save.empty()) {
+      grasps::GraspRecord rec;
+      rec.hand = hand;
+      rec.object = "shape+" + shape;
+      rec.T_w = grasp.T_w.iso();
+      rec.q = grasp.q;
+      rec.method = "approach-seed";
+      grasps::write_grasps(save, {rec});
+    }
     eval::pin_blas_threads();
     auto r = sim.simulate(grasp.T_w, grasp.q);
     nlohmann::json out = to_json(r);

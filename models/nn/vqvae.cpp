@@ -1,0 +1,332 @@
+#include "models/nn/vqvae.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <numeric>
+#include <stdexcept>
+
+#include <nlohmann/json.hpp>
+
+#include "pipeline/core/error.hpp"
+#include "training/checkpoint.hpp"
+
+namespace funco::nn {
+
+// ---------------------------------------------------------------- config
+
+void VqVaeConfig::validate() const {
+  auto bad = [](const std::string& what) { throw std::invalid_argument("VqVaeConfig: " + what); };
+  if (encoder.centres < 1) bad("encoder.centres must be >= 1");
+  if (encoder.group < 1) bad("encoder.group must be >= 1");
+  if (num_points < encoder.centres || (encoder.radius == 0 && num_points < encoder.group))
+    bad("num_points " + std::to_string(num_points) + " is fewer than the centres or the kNN group size");
+  if (code_groups < 1 || encoder.out % code_groups != 0)
+    bad("encoder.out " + std::to_string(encoder.out) + " is not a multiple of code_groups " + std::to_string(code_groups));
+  if (codebook_size < 1) bad("codebook_size must be >= 1");
+  if (points_per_patch < 1) bad("points_per_patch must be >= 1");
+  if (!(commitment >= 0)) bad("commitment must be >= 0");
+  if (encoder.mlp.empty()) bad("encoder.mlp must have at least one layer");
+  for (int64_t w : encoder.mlp) if (w < 1) bad("encoder.mlp widths must be positive");
+  for (int64_t w : decoder) if (w < 1) bad("decoder widths must be positive");
+}
+
+std::string VqVaeConfig::to_json() const {
+  nlohmann::json j = {{"model", "vqvae"},
+                      {"num_points", num_points},
+                      {"centres", encoder.centres},
+                      {"group", encoder.group},
+                      {"radius", encoder.radius},
+                      {"local_scale", encoder.local_scale},
+                      {"encoder_mlp", encoder.mlp},
+                      {"feature_dim", encoder.out},
+                      {"code_groups", code_groups},
+                      {"codebook_size", codebook_size},
+                      {"points_per_patch", points_per_patch},
+                      {"decoder", decoder},
+                      {"commitment", commitment},
+                      {"seed", seed}};
+  return j.dump();
+}
+
+VqVaeConfig VqVaeConfig::from_json(const std::string& text, const std::string& where) {
+  VqVaeConfig c;
+  try {
+    nlohmann::json j = nlohmann::json::parse(text);
+    if (j.value("model", std::string()) != "vqvae") fail_input(where, "config is not a VQ-VAE config (model != \"vqvae\")");
+    c.num_points = j.at("num_points").get<int64_t>();
+    c.encoder.centres = j.at("centres").get<int64_t>();
+    c.encoder.group = j.at("group").get<int64_t>();
+    c.encoder.radius = j.at("radius").get<float>();
+    c.encoder.local_scale = j.at("local_scale").get<float>();
+    c.encoder.mlp = j.at("encoder_mlp").get<std::vector<int64_t>>();
+    c.encoder.out = j.at("feature_dim").get<int64_t>();
+    c.code_groups = j.at("code_groups").get<int64_t>();
+    c.codebook_size = j.at("codebook_size").get<int64_t>();
+    c.points_per_patch = j.at("points_per_patch").get<int64_t>();
+    c.decoder = j.at("decoder").get<std::vector<int64_t>>();
+    c.commitment = j.at("commitment").get<float>();
+    c.seed = j.at("seed").get<uint64_t>();
+    c.validate();
+  } catch (const InputError&) {
+    throw;
+  } catch (const std::exception& e) {
+    fail_input(where, std::string("bad VQ-VAE config: ") + e.what());
+  }
+  return c;
+}
+
+Tensor ObjectCode::conditioning() const {
+  const int64_t M = features.size(0), F = features.size(1);
+  Tensor o = Tensor::empty({M, F + 4});
+  Tensor f = features.contiguous(), c = centres.contiguous();
+  for (int64_t m = 0; m < M; ++m) {
+    float* row = o.data() + m * (F + 4);
+    std::copy_n(f.data() + m * F, F, row);
+    std::copy_n(c.data() + m * 3, 3, row + F);
+    row[F + 3] = scale;
+  }
+  return o;
+}
+
+// ---------------------------------------------------------------- model
+
+namespace {
+std::vector<int64_t> decoder_dims(const VqVaeConfig& c) {
+  c.validate();
+  std::vector<int64_t> d{c.feature_dim() + 3};
+  d.insert(d.end(), c.decoder.begin(), c.decoder.end());
+  d.push_back(3 * c.points_per_patch);
+  return d;
+}
+}  // namespace
+
+VqVae::VqVae(const VqVaeConfig& cfg)
+    : cfg_(cfg), init_rng_(cfg.seed), encoder_(cfg.encoder, init_rng_), decoder_(decoder_dims(cfg), init_rng_) {
+  register_module("encoder", encoder_);
+  register_module("decoder", decoder_);
+  const float a = 1.f / float(cfg.codebook_size);  // VQ-VAE reference init; training re-seeds from data
+  codebook = register_parameter("codebook", Tensor::uniform({cfg.codebook_size, cfg.code_dim()}, init_rng_, -a, a));
+}
+
+NormalizedCloud VqVae::prepare(const Tensor& points) { return normalize_cloud(canonical_order(points)); }
+
+Var VqVae::decode_graph(const Var& zq, const Tensor& centres) const {
+  const int64_t B = centres.size(0), M = centres.size(1), P = cfg_.points_per_patch;
+  Var in = concat({zq, Var(centres)}, -1);
+  // The decoder works in the same patch-local units as the encoder's relative coordinates.
+  Var off = reshape(decoder_(in), {B, M, P, 3}) * (1.f / cfg_.encoder.local_scale);
+  return reshape(off + Var(centres.unsqueeze(2)), {B, M * P, 3});
+}
+
+VqLoss VqVae::forward_loss(const Tensor& points) const {
+  if (points.dim() != 3 || points.size(2) != 3)
+    throw std::invalid_argument("VqVae::forward_loss: points must be [B, N, 3], got " + shape_str(points.shape()));
+  const int64_t B = points.size(0), M = cfg_.patches(), G = cfg_.code_groups, D = cfg_.code_dim();
+  SetAbstraction::Output sa = encoder_(points);
+  Var z = reshape(sa.features, {B, M, G, D});
+  Quantized q = vector_quantize(z, codebook);
+  VqLoss out;
+  out.codebook = mse(q.quantized, detach(z));
+  out.commitment = mse(z, detach(q.quantized));
+  Var rec = decode_graph(reshape(q.straight_through, {B, M, G * D}), sa.centres);
+  out.chamfer = mean(chamfer_distance(rec, Var(points)));
+  out.total = out.chamfer + out.codebook + out.commitment * cfg_.commitment;
+  out.codes = q.codes;
+  out.latents = z.value().contiguous().reshape({B * M * G, D});
+  out.reconstruction = rec.value();
+  return out;
+}
+
+ObjectCode VqVae::encode(const Tensor& points) const {
+  NoGradGuard ng;
+  NormalizedCloud nc = prepare(points);
+  const int64_t M = cfg_.patches(), G = cfg_.code_groups, D = cfg_.code_dim();
+  SetAbstraction::Output sa = encoder_(nc.points.unsqueeze(0));
+  Quantized q = vector_quantize(reshape(sa.features, {M, G, D}), codebook);
+  ObjectCode c;
+  c.codes = q.codes;
+  c.features = q.quantized.value().contiguous().reshape({M, G * D});
+  c.centres = sa.centres.reshape({M, 3});
+  c.origin = nc.origin;
+  c.scale = nc.scale;
+  return c;
+}
+
+Tensor VqVae::decode(const ObjectCode& code) const {
+  const int64_t M = cfg_.patches(), F = cfg_.feature_dim();
+  if (code.features.shape() != Shape{M, F} || code.centres.shape() != Shape{M, 3})
+    throw std::invalid_argument("VqVae::decode: code features " + shape_str(code.features.shape()) + " / centres " +
+                                shape_str(code.centres.shape()) + " do not match this model's [" + std::to_string(M) +
+                                ", " + std::to_string(F) + "] / [" + std::to_string(M) + ", 3]");
+  NoGradGuard ng;
+  Var rec = decode_graph(Var(code.features.unsqueeze(0)), code.centres.contiguous().unsqueeze(0));
+  return rec.value().reshape({M * cfg_.points_per_patch, 3});
+}
+
+Tensor VqVae::reconstruct(const Tensor& points) const {
+  ObjectCode c = encode(points);
+  Tensor r = decode(c).clone();
+  for (int64_t i = 0; i < r.size(0); ++i)
+    for (int k = 0; k < 3; ++k) r.data()[3 * i + k] = r.data()[3 * i + k] * c.scale + c.origin[size_t(k)];
+  return r;
+}
+
+int64_t VqVae::restart_dead_codes(const Tensor& latents0, const std::vector<int64_t>& counts, Rng& rng) {
+  const int64_t K = cfg_.codebook_size, D = cfg_.code_dim();
+  if (latents0.dim() != 2 || latents0.size(1) != D || latents0.size(0) < 1 || int64_t(counts.size()) != K)
+    throw std::invalid_argument("VqVae::restart_dead_codes: latents " + shape_str(latents0.shape()) + " and " +
+                                std::to_string(counts.size()) + " counts for a [" + std::to_string(K) + ", " +
+                                std::to_string(D) + "] codebook");
+  Tensor lat = latents0.contiguous();
+  // Spread of the latents: the restart noise keeps duplicated picks from staying identical.
+  double var = 0, mu = 0;
+  for (int64_t i = 0; i < lat.numel(); ++i) mu += lat.data()[i];
+  mu /= double(lat.numel());
+  for (int64_t i = 0; i < lat.numel(); ++i) var += (lat.data()[i] - mu) * (lat.data()[i] - mu);
+  const float noise = 0.01f * float(std::sqrt(var / double(lat.numel())));
+  float* cb = codebook.mutable_value().data();
+  int64_t n = 0;
+  for (int64_t k = 0; k < K; ++k) {
+    if (counts[size_t(k)] != 0) continue;
+    const float* src = lat.data() + rng.randint(lat.size(0)) * D;
+    for (int64_t j = 0; j < D; ++j) cb[k * D + j] = src[j] + noise * rng.normal();
+    ++n;
+  }
+  return n;
+}
+
+void VqVae::save(const std::filesystem::path& path, const Adam* optim) const {
+  save_training_state(path, cfg_.to_json(), *this, optim);
+}
+
+std::unique_ptr<VqVae> VqVae::load(const std::filesystem::path& path) {
+  Checkpoint ck = load_checkpoint(path);
+  auto m = std::make_unique<VqVae>(VqVaeConfig::from_json(ck.config, path.string()));
+  load_model(ck, *m, path.string());
+  return m;
+}
+
+// ---------------------------------------------------------------- training
+
+namespace {
+// One augmented, normalised training cloud [num_points, 3] written into `dst`.
+void augment(const Tensor& cloud, int64_t n, const VqTrainOptions& o, Rng& rng, float* dst) {
+  const int64_t N = cloud.size(0);
+  Tensor c = cloud.contiguous();
+  std::vector<int64_t> pick(static_cast<size_t>(N));
+  std::iota(pick.begin(), pick.end(), 0);
+  if (N >= n) {  // partial Fisher–Yates: a random n-subset
+    for (int64_t i = 0; i < n; ++i) std::swap(pick[size_t(i)], pick[size_t(i + rng.randint(N - i))]);
+  } else {
+    pick.resize(size_t(n));
+    for (int64_t i = N; i < n; ++i) pick[size_t(i)] = rng.randint(N);
+  }
+  const float th = o.rotate_z ? rng.uniform(0.f, 6.2831853f) : 0.f, cs = std::cos(th), sn = std::sin(th);
+  float s[3];
+  for (float& v : s) v = 1.f + rng.uniform(-o.scale_jitter, o.scale_jitter);
+  Tensor p = Tensor::empty({n, 3});
+  for (int64_t i = 0; i < n; ++i) {
+    const float* q = c.data() + 3 * pick[size_t(i)];
+    float x = q[0] * s[0], y = q[1] * s[1], z = q[2] * s[2];
+    p.data()[3 * i] = cs * x - sn * y;
+    p.data()[3 * i + 1] = sn * x + cs * y;
+    p.data()[3 * i + 2] = z;
+  }
+  NormalizedCloud nc = normalize_cloud(p);
+  for (int64_t i = 0; i < 3 * n; ++i) dst[i] = nc.points.data()[i] + o.point_jitter * rng.normal();
+}
+}  // namespace
+
+std::vector<VqEpochStats> train_vqvae(VqVae& model, const std::vector<Tensor>& clouds, int64_t epochs, uint64_t seed,
+                                      const VqProgress& progress, const VqTrainOptions& opt) {
+  const VqVaeConfig& cfg = model.config();
+  if (clouds.empty()) throw std::invalid_argument("train_vqvae: no training clouds");
+  if (opt.batch < 1) throw std::invalid_argument("train_vqvae: batch must be >= 1");
+  for (size_t i = 0; i < clouds.size(); ++i) {
+    const Tensor& c = clouds[i];
+    if (c.dim() != 2 || c.size(1) != 3 || c.size(0) < 2)
+      throw std::invalid_argument("train_vqvae: cloud " + std::to_string(i) + " must be [N >= 2, 3], got " + shape_str(c.shape()));
+    for (float v : c.to_vector())
+      if (!std::isfinite(v)) throw std::invalid_argument("train_vqvae: cloud " + std::to_string(i) + " has a non-finite coordinate");
+  }
+  Rng rng(seed);
+  Adam adam(model.named_parameters(), {.lr = opt.lr});
+  const int64_t n = cfg.num_points, K = cfg.codebook_size, C = int64_t(clouds.size());
+  std::vector<int64_t> order(static_cast<size_t>(C)), since_restart(static_cast<size_t>(K), 0),
+      epoch_counts(static_cast<size_t>(K));
+  std::iota(order.begin(), order.end(), 0);
+  std::vector<VqEpochStats> history;
+  int64_t step = 0;
+  for (int64_t e = 0; e < epochs; ++e) {
+    auto t0 = std::chrono::steady_clock::now();
+    for (int64_t i = C - 1; i > 0; --i) std::swap(order[size_t(i)], order[size_t(rng.randint(i + 1))]);
+    std::fill(epoch_counts.begin(), epoch_counts.end(), 0);
+    VqEpochStats st;
+    st.epoch = e;
+    int64_t batches = 0;
+    for (int64_t b0 = 0; b0 < C; b0 += opt.batch) {
+      const int64_t B = std::min(opt.batch, C - b0);
+      Tensor x = Tensor::empty({B, n, 3});
+      for (int64_t b = 0; b < B; ++b) augment(clouds[size_t(order[size_t(b0 + b)])], n, opt, rng, x.data() + b * n * 3);
+      if (step == 0) {  // data-dependent codebook init: every code starts on an encoder output
+        NoGradGuard ng;
+        st.restarted += model.restart_dead_codes(model.forward_loss(x).latents, std::vector<int64_t>(size_t(K), 0), rng);
+      }
+      adam.zero_grad();
+      VqLoss L = model.forward_loss(x);
+      L.total.backward();
+      if (opt.clip > 0) clip_grad_norm(model.parameters(), opt.clip);
+      adam.step();
+      ++step;
+      for (int64_t c : L.codes.data) ++since_restart[size_t(c)], ++epoch_counts[size_t(c)];
+      if (opt.restart_every > 0 && step % opt.restart_every == 0) {
+        st.restarted += model.restart_dead_codes(L.latents, since_restart, rng);
+        std::fill(since_restart.begin(), since_restart.end(), 0);
+      }
+      st.chamfer += L.chamfer.item();
+      st.codebook_loss += L.codebook.item();
+      st.commitment_loss += L.commitment.item();
+      ++batches;
+    }
+    st.chamfer /= double(batches);
+    st.codebook_loss /= double(batches);
+    st.commitment_loss /= double(batches);
+    const double total = double(std::accumulate(epoch_counts.begin(), epoch_counts.end(), int64_t(0)));
+    double ent = 0;
+    for (int64_t c : epoch_counts)
+      if (c > 0) {
+        ++st.codes_used;
+        const double p = double(c) / total;
+        ent -= p * std::log(p);
+      }
+    st.perplexity = std::exp(ent);
+    st.steps = step;
+    st.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    history.push_back(st);
+    if (progress) progress(st);
+  }
+  return history;
+}
+
+VqTrainResult train_vqvae(const std::vector<Tensor>& clouds, const VqVaeConfig& cfg, int64_t epochs, uint64_t seed,
+                          const VqProgress& progress, const VqTrainOptions& opt) {
+  VqTrainResult r;
+  r.model = std::make_unique<VqVae>(cfg);
+  r.history = train_vqvae(*r.model, clouds, epochs, seed, progress, opt);
+  return r;
+}
+
+double evaluate_chamfer(const VqVae& model, const std::vector<Tensor>& clouds) {
+  if (clouds.empty()) throw std::invalid_argument("evaluate_chamfer: no clouds");
+  NoGradGuard ng;
+  double s = 0;
+  for (const Tensor& c : clouds) {
+    ObjectCode code = model.encode(c);
+    NormalizedCloud nc = VqVae::prepare(c);
+    s += chamfer_distance(Var(model.decode(code)), Var(nc.points)).item();
+  }
+  return s / double(clouds.size());
+}
+
+}  // namespace funco::nn
