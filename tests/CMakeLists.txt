@@ -40,3 +40,10 @@ funco_cli_test(bad_option 2 "not expected" hands --no-such-option)
 funco_cli_test(unknown_bench 2 "unknown area" bench nosuch)
 funco_cli_test(objects_bad_name 2 "not of the form dataset\\+name" objects --object nonsense)
 funco_cli_test(cloud_missing_input 2 "/nonexistent/k.json: file not found" cloud --depth /nonexistent/missing.png --intrinsics /nonexistent/k.json --out /tmp/x.xyz)
+# A constructed grasp written as a grasp file, then simulated from the file: the D(R,O) protocol end to end.
+add_test(NAME cli.eval_grasp_file COMMAND bash -c
+  "set -e; d=${CMAKE_BINARY_DIR}/test_tmp/cli_eval; mkdir -p $d; f=$<TARGET_FILE:funco>;\
+   $f --cache ${cli_cache} eval --demo --shape box --save $d/g.csv >/dev/null;\
+   $f --cache ${cli_cache} --json eval --grasps $d/g.csv --out $d/r.csv | grep -q '\"mean_success_over_hands\":1';\
+   grep -q '^parametric,shape+box,1,' $d/r.csv")
+funco_cli_test(eval_needs_input 2 "give --grasps FILE or --demo" eval)

@@ -1,0 +1,38 @@
+#include "models/hand/grasp_render.hpp"
+
+#include <opencv2/imgproc.hpp>
+
+#include "models/render/canvas.hpp"
+
+namespace funco {
+
+cv::Mat render_grasp(const HandModel& m, const Pose& T_w, const Eigen::VectorXd& q, const std::vector<Eigen::Vector3d>& ov,
+                     const std::vector<std::array<int, 3>>& ot, const std::string& title, int size) {
+  FkWorkspace ws(m);
+  forward_kinematics(m, T_w, q, ws);
+  Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e300), hi = -lo;
+  for (const auto& v : ov) lo = lo.cwiseMin(v), hi = hi.cwiseMax(v);
+  for (size_t k = 0; k < m.links.size(); ++k)
+    for (const auto& v : m.links[k].collision.V) {
+      Eigen::Vector3d w = ws.link[k] * v;
+      lo = lo.cwiseMin(w), hi = hi.cwiseMax(w);
+    }
+  std::vector<Eigen::Vector3i> faces;
+  for (const auto& t : ot) faces.emplace_back(t[0], t[1], t[2]);
+  std::vector<cv::Mat> views;
+  for (const Eigen::Vector3d& dir : {Eigen::Vector3d(-1, -0.6, -0.4), Eigen::Vector3d(0.6, 1, -0.3)}) {
+    Canvas c(size, size, Canvas::look(dir, Eigen::Vector3d::UnitZ()), lo, hi);
+    c.triangles(ov, faces, Pose::identity(), {90, 170, 230});
+    for (size_t k = 0; k < m.links.size(); ++k) {
+      const TriMesh& mesh = m.links[k].visual.empty() ? m.links[k].collision : m.links[k].visual;
+      c.triangles(mesh.V, mesh.F, ws.link[k], {150, 150, 150});
+    }
+    views.push_back(c.image().clone());
+  }
+  cv::Mat out;
+  cv::hconcat(views, out);
+  cv::putText(out, title, cv::Point(8, 18), cv::FONT_HERSHEY_SIMPLEX, 0.45, {30, 30, 30}, 1, cv::LINE_AA);
+  return out;
+}
+
+}  // namespace funco
