@@ -6,7 +6,7 @@ DATA  ?=
 CACHE ?= cache
 RUN   := $(FUNCO) --cache $(CACHE) $(if $(DATA),--data $(DATA),)
 
-.PHONY: all deps configure build test demo hands objects bench clean
+.PHONY: all deps configure build test demo hands objects targets eval bench clean
 
 all: build
 
@@ -33,8 +33,20 @@ hands: build
 objects: build
 	$(RUN) objects --all
 
+# Stages that take a grasp file: make targets GRASPS=grasps.csv, make eval GRASPS=grasps.csv [MODE=filter]
+GRASPS ?=
+MODE   ?= validate
+targets: build
+	@test -n "$(GRASPS)" || { echo "usage: make targets GRASPS=FILE"; exit 2; }
+	$(RUN) targets --grasps $(GRASPS)
+
+eval: build
+	@test -n "$(GRASPS)" || { echo "usage: make eval GRASPS=FILE [MODE=filter]"; exit 2; }
+	$(RUN) eval --grasps $(GRASPS) --mode $(MODE) --out $(basename $(GRASPS)).eval.csv
+
+BENCHES ?= hands objects autograd data eval
 bench: build
-	$(RUN) bench hands
+	@for b in $(BENCHES); do echo "== bench $$b"; $(RUN) bench $$b || exit 1; done
 
 clean:
 	rm -rf $(BUILD)
