@@ -10,6 +10,9 @@ endif()
 set(CMAKE_CXX_FLAGS_RELEASE "-O3 -march=native -DNDEBUG")
 set(CMAKE_CXX_FLAGS_RELWITHDEBINFO "-O2 -g -march=native -DNDEBUG")
 add_compile_options(-Wall -Wextra -Wno-unused-parameter)
+# GCC 12 reports "may be used uninitialized" inside its own AVX-512 intrinsics when Eigen inlines them
+# (GCC bug 105593): noise on every Eigen-heavy file.
+add_compile_options(-Wno-maybe-uninitialized)
 
 find_package(Eigen3 REQUIRED NO_MODULE)
 find_package(urdfdom REQUIRED)
