@@ -42,7 +42,7 @@ targets: build
 
 eval: build
 	@test -n "$(GRASPS)" || { echo "usage: make eval GRASPS=FILE [MODE=filter]"; exit 2; }
-	$(RUN) eval --grasps $(GRASPS) --mode $(MODE) --out $(basename $(GRASPS)).eval.csv
+	$(RUN) eval --grasps $(GRASPS) --mode $(MODE) --out $(basename $(GRASPS)).eval.json
 
 BENCHES ?= hands objects autograd data eval
 bench: build

@@ -44,6 +44,8 @@ funco_cli_test(cloud_missing_input 2 "/nonexistent/k.json: file not found" cloud
 add_test(NAME cli.eval_grasp_file COMMAND bash -c
   "set -e; d=${CMAKE_BINARY_DIR}/test_tmp/cli_eval; mkdir -p $d; f=$<TARGET_FILE:funco>;\
    $f --cache ${cli_cache} eval --demo --shape box --save $d/g.csv >/dev/null;\
-   $f --cache ${cli_cache} --json eval --grasps $d/g.csv --out $d/r.csv | grep -q '\"mean_success_over_hands\":1';\
-   grep -q '^parametric,shape+box,1,' $d/r.csv")
+   $f --cache ${cli_cache} --json eval --grasps $d/g.csv --out $d/r.csv --force | grep -q '\"mean_success_over_hands\":1.0';\
+   grep -q '^parametric,shape+box,approach-seed,1,' $d/r.csv;\
+   $f --cache ${cli_cache} eval --grasps $d/g.csv --out $d/r.json | grep -q '(cached)';\
+   grep -q '\"links_in_contact\"' $d/r.json")
 funco_cli_test(eval_needs_input 2 "give --grasps FILE or --demo" eval)

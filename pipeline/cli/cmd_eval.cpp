@@ -6,12 +6,11 @@
 #include <cstdio>
 #include <sstream>
 
-#include <map>
 
 #include "datasets/grasps/text_io.hpp"
 #include "datasets/hand/hand_registry.hpp"
-#include "datasets/object/object_cache.hpp"
 #include "pipeline/core/io.hpp"
+#include "stages/eval.hpp"
 #include "eval/grasp_seed.hpp"
 #include "eval/metrics.hpp"
 #include "eval/simulator.hpp"
@@ -36,92 +35,55 @@ nlohmann::json to_json(const eval::SimResult& r) {
           {"cpu_s", r.cpu_seconds}};
 }
 
-// Objects named "shape+box|sphere|cylinder" are the analytic demo shapes; others come from the objects stage.
-std::shared_ptr<const eval::ContactShape> object_shape(const Globals& g, const std::string& name) {
-  if (name.rfind("shape+", 0) == 0) return eval::make_demo_shape(name.substr(6));
-  auto model = std::make_shared<const object::ObjectModel>(object::load_object(g.cache_dir(), g.data_dir(), name));
-  return std::make_shared<eval::GridShape>(model);
-}
-
-void eval_file(const Globals& g, const std::string& file, bool filter, const std::string& out_csv) {
-  auto records = grasps::read_grasps(file);
-  if (records.empty()) throw InputError(file + ": no grasps");
-  std::map<std::pair<std::string, std::string>, std::vector<size_t>> groups;  // (hand, object) -> records
-  for (size_t i = 0; i < records.size(); ++i) groups[{records[i].hand, records[i].object}].push_back(i);
-  std::vector<eval::SimResult> results(records.size());
-  std::map<std::string, LoadedHand> hands;
-  eval::SimOptions opt;
-  opt.filter_mode = filter;
-  for (auto& [key, idx] : groups) {
-    auto& [hand, object] = key;
-    if (!hands.count(hand)) hands.emplace(hand, load_hand(hand == "parametric" ? g.optional_data_dir() : g.data_dir(), hand));
-    const LoadedHand& h = hands.at(hand);
-    eval::GraspSimulator sim(h.model, h.functional, object_shape(g, object), opt);
-    std::vector<eval::GraspInput> in;
-    for (size_t i : idx) {
-      if (records[i].q.size() != h.model.dof())
-        throw InputError(file + ": record " + std::to_string(i + 1) + ": hand '" + hand + "' has " +
-                         std::to_string(h.model.dof()) + " joints, the record gives " + std::to_string(records[i].q.size()));
-      in.push_back({Pose::from(records[i].T_w), records[i].q});
-    }
-    auto r = eval::evaluate_grasps(sim, in, g.jobs, hand + "/" + object);
-    for (size_t k = 0; k < idx.size(); ++k) results[idx[k]] = r[k];
-  }
-  std::vector<std::string> hand_of, object_of;
-  for (auto& r : records) hand_of.push_back(r.hand), object_of.push_back(r.object);
-  auto summary = eval::summarize_success(hand_of, object_of, results);
-  nlohmann::json out = {{"grasps", file}, {"mode", filter ? "filter" : "validate"}, {"count", records.size()},
-                        {"mean_success_over_hands", summary.mean_over_hands}, {"per_hand", nlohmann::json::object()},
-                        {"per_hand_object", nlohmann::json::array()}, {"results", nlohmann::json::array()}};
-  std::ostringstream text, csv;
-  csv << "hand,object,success,failure,displacement_m,final_x,final_y,final_z,links_in_contact,cpu_s\n";
-  for (size_t i = 0; i < records.size(); ++i) {
-    const auto& r = results[i];
-    out["results"].push_back(to_json(r));
-    csv << records[i].hand << "," << records[i].object << "," << r.success << "," << r.failure << "," << r.displacement << ","
-        << r.final_position.x() << "," << r.final_position.y() << "," << r.final_position.z() << "," << r.links_in_contact
-        << "," << r.cpu_seconds << "\n";
-  }
-  for (auto& [hand, rate] : summary.per_hand) {
-    std::vector<Pose> T;
-    std::vector<Eigen::VectorXd> q;
-    std::vector<eval::SimResult> rs;
-    for (size_t i = 0; i < records.size(); ++i)
-      if (records[i].hand == hand) T.push_back(Pose::from(records[i].T_w)), q.push_back(records[i].q), rs.push_back(results[i]);
-    double div = eval::diversity(T, q, rs);
-    out["per_hand"][hand] = {{"success", rate}, {"diversity", std::isfinite(div) ? nlohmann::json(div) : nlohmann::json(nullptr)}};
+// Prints the stage's result document; --out writes it as JSON (.json) or per-grasp CSV (any other name).
+void eval_file(const Globals& g, const std::string& file, bool filter, const std::string& out_file, bool force) {
+  auto [doc, rebuilt] = run_eval_stage(g.cache_dir(), g.optional_data_dir(), file, filter, g.jobs, force);
+  std::ostringstream text;
+  for (auto& [hand, v] : doc["per_hand"].items()) {
     char line[200];
-    std::snprintf(line, sizeof line, "%-16s success %6.2f %%  diversity %.4f\n", hand.c_str(), 100 * rate, div);
+    double div = v["diversity"].is_null() ? NAN : v["diversity"].get<double>();
+    std::snprintf(line, sizeof line, "%-16s success %6.2f %%  diversity %.4f\n", hand.c_str(), 100 * v["success"].get<double>(), div);
     text << line;
   }
-  for (auto& [key, rate] : summary.per_hand_object)
-    out["per_hand_object"].push_back({{"hand", key.first}, {"object", key.second}, {"grasps", rate.grasps}, {"successes", rate.successes}});
-  auto dq = eval::displacement_quantiles(results);
-  out["displacement_m"] = {{"n", dq.n}, {"median", std::isfinite(dq.median) ? nlohmann::json(dq.median) : nlohmann::json(nullptr)},
-                           {"p90", std::isfinite(dq.p90) ? nlohmann::json(dq.p90) : nlohmann::json(nullptr)}};
-  text << "mean over hands: " << 100 * summary.mean_over_hands << " % of " << records.size() << " grasps\n";
-  if (!out_csv.empty()) {
-    write_file_atomic(out_csv, csv.str());
-    text << "per-grasp results: " << out_csv << "\n";
+  text << "mean over hands: " << 100 * doc["mean_success_over_hands"].get<double>() << " % of " << doc["count"] << " grasps ("
+       << (rebuilt ? "simulated" : "cached") << ")\n";
+  if (!out_file.empty()) {
+    if (fs::path(out_file).extension() == ".json") {
+      write_file_atomic(out_file, doc.dump(1) + "\n");
+    } else {
+      std::ostringstream csv;
+      csv << "hand,object,method,success,failure,displacement_m,final_x,final_y,final_z,links_in_contact,cpu_s\n";
+      for (auto& r : doc["results"]) {
+        auto v = [](const nlohmann::json& x) { return x.is_null() ? std::string("nan") : x.dump(); };
+        csv << r["hand"].get<std::string>() << "," << r["object"].get<std::string>() << "," << r["method"].get<std::string>() << ","
+            << int(r["success"].get<bool>()) << "," << r["failure"].get<std::string>() << "," << v(r["displacement_m"]) << ","
+            << v(r["final_position_m"][0]) << "," << v(r["final_position_m"][1]) << "," << v(r["final_position_m"][2]) << ","
+            << r["links_in_contact"] << "," << r["cpu_s"] << "\n";
+      }
+      write_file_atomic(out_file, csv.str());
+    }
+    text << "results: " << out_file << "\n";
   }
-  emit(g, out, text.str());
+  doc.erase("results");  // the summary goes to stdout; per-grasp results to --out
+  emit(g, doc, text.str());
 }
 
 Registrar reg("eval", "simulate grasps with the D(R,O) protocol (Simbody): --grasps FILE, or --demo on a shape",
               [](CLI::App& sub, Globals& g) {
   static std::string hand = "parametric", shape = "box", file, mode = "validate", out_csv, save;
-  static bool demo = false, filter = false;
+  static bool demo = false, filter = false, force = false;
   sub.add_option("--grasps", file, "grasp file (.csv, .jsonl, .fgs, D(R,O) .pt; docs/formats.md)");
   sub.add_option("--mode", mode, "validate | filter (filter also needs |final position| <= 5 cm)")
       ->check(CLI::IsMember({"validate", "filter"}));
-  sub.add_option("--out", out_csv, "write per-grasp results as CSV");
+  sub.add_option("--out", out_csv, "write per-grasp results: .json (the full result document) or CSV");
+  sub.add_flag("--force", force, "simulate again even when the cached results are fresh");
   sub.add_option("--hand", hand, "with --demo: hand name (registered) or 'parametric'");
   sub.add_option("--shape", shape, "with --demo: box | sphere | cylinder");
   sub.add_flag("--demo", demo, "simulate one grasp constructed by the approach seed");
   sub.add_flag("--filter", filter, "same as --mode filter");
   sub.add_option("--save", save, "with --demo: also write the constructed grasp as a grasp file");
   sub.callback([&g] {
-    if (!file.empty()) return eval_file(g, file, filter || mode == "filter", out_csv);
+    if (!file.empty()) return eval_file(g, file, filter || mode == "filter", out_csv, force);
     if (!demo) throw InputError("eval: give --grasps FILE or --demo");
     auto data = hand == "parametric" ? std::filesystem::path() : g.data_dir();
     auto h = load_hand(data, hand);

@@ -1,0 +1,118 @@
+#include "stages/eval.hpp"
+
+#include <map>
+
+#include "datasets/grasps/text_io.hpp"
+#include "datasets/hand/hand_registry.hpp"
+#include "datasets/object/object_cache.hpp"
+#include "eval/contact_shape.hpp"
+#include "eval/metrics.hpp"
+#include "eval/simulator.hpp"
+#include "pipeline/core/cache.hpp"
+#include "pipeline/core/io.hpp"
+
+namespace funco {
+
+static constexpr int kStageVersion = 1;
+
+namespace {
+
+nlohmann::json num(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); }
+
+nlohmann::json result_json(const grasps::GraspRecord& g, const eval::SimResult& r) {
+  Eigen::Quaterniond quat(g.T_w.linear());
+  const auto& p = r.final_position;
+  return {{"hand", g.hand}, {"object", g.object}, {"method", g.method},
+          {"t", {g.T_w.translation().x(), g.T_w.translation().y(), g.T_w.translation().z()}},
+          {"quat_wxyz", {quat.w(), quat.x(), quat.y(), quat.z()}},
+          {"q", std::vector<double>(g.q.data(), g.q.data() + g.q.size())},
+          {"success", r.success}, {"failure", r.failure}, {"displacement_m", num(r.displacement)},
+          {"closing_displacement_m", num(r.closing_displacement)},
+          {"final_position_m", {num(p.x()), num(p.y()), num(p.z())}},
+          {"start_penetration_m", r.start_penetration}, {"links_in_contact", r.links_in_contact},
+          {"contacts_final", r.contacts_final}, {"cpu_s", r.cpu_seconds}};
+}
+
+// Objects named "shape+box|sphere|cylinder" are the analytic shapes; others come from the objects stage.
+bool analytic(const std::string& object) { return object.rfind("shape+", 0) == 0; }
+
+}  // namespace
+
+EvalStageResult run_eval_stage(const fs::path& cache_root, const fs::path& data_dir, const fs::path& grasp_file,
+                               bool filter_mode, int jobs, bool force) {
+  auto records = grasps::read_grasps(grasp_file);
+  if (records.empty()) throw InputError(grasp_file.string() + ": no grasps");
+  std::map<std::pair<std::string, std::string>, std::vector<size_t>> groups;  // (hand, object) -> records
+  for (size_t i = 0; i < records.size(); ++i) groups[{records[i].hand, records[i].object}].push_back(i);
+
+  // Key: everything the simulation depends on, cheap to compute before simulating.
+  eval::SimOptions opt;
+  opt.filter_mode = filter_mode;
+  nlohmann::json key = {{"grasps", hex64(hash_file(grasp_file))}, {"filter", filter_mode}, {"hands", nlohmann::json::object()},
+                        {"objects", nlohmann::json::object()}};
+  for (auto& [ho, idx] : groups) {
+    const auto& [hand, object] = ho;
+    if (hand != "parametric" && !key["hands"].contains(hand)) {
+      fs::path ann = annotation_path(hand);
+      key["hands"][hand] = {hex64(hash_file(ann)), hex64(hash_file(resolve_urdf(data_dir, load_annotation(ann).urdf, ann.string())))};
+    }
+    if (!analytic(object) && !key["objects"].contains(object))
+      key["objects"][object] = object::object_cache_key(object::find_object(data_dir, object).mesh_path, {});
+  }
+  StageCache cache(cache_root, "eval", kStageVersion);
+  std::string item = grasp_file.stem().string() + "." + key["grasps"].get<std::string>().substr(0, 8) +
+                     (filter_mode ? ".filter" : ".validate");
+  fs::path out = cache.path(item, ".json");
+  if (!force && cache.fresh(item, key)) {
+    auto doc = nlohmann::json::parse(read_file(out), nullptr, false);
+    if (!doc.is_discarded()) return {doc, false};
+  }
+
+  std::vector<eval::SimResult> results(records.size());
+  std::map<std::string, LoadedHand> hands;
+  for (auto& [ho, idx] : groups) {
+    const auto& [hand, object] = ho;
+    if (!hands.count(hand)) hands.emplace(hand, load_hand(data_dir, hand));
+    const LoadedHand& h = hands.at(hand);
+    std::shared_ptr<const eval::ContactShape> shape;
+    if (analytic(object)) shape = eval::make_demo_shape(object.substr(6));
+    else shape = std::make_shared<eval::GridShape>(std::make_shared<const object::ObjectModel>(object::load_object(cache_root, data_dir, object)));
+    eval::GraspSimulator sim(h.model, h.functional, shape, opt);
+    std::vector<eval::GraspInput> in;
+    for (size_t i : idx) {
+      if (records[i].q.size() != h.model.dof())
+        fail_input(grasp_file.string(), "record " + std::to_string(i + 1) + ": hand '" + hand + "' has " +
+                                            std::to_string(h.model.dof()) + " joints, the record gives " +
+                                            std::to_string(records[i].q.size()));
+      in.push_back({Pose::from(records[i].T_w), records[i].q});
+    }
+    auto r = eval::evaluate_grasps(sim, in, jobs, hand + "/" + object);
+    for (size_t k = 0; k < idx.size(); ++k) results[idx[k]] = r[k];
+  }
+
+  std::vector<std::string> hand_of, object_of;
+  for (auto& r : records) hand_of.push_back(r.hand), object_of.push_back(r.object);
+  auto summary = eval::summarize_success(hand_of, object_of, results);
+  nlohmann::json doc = {{"grasps", grasp_file.string()}, {"mode", filter_mode ? "filter" : "validate"},
+                        {"count", records.size()}, {"mean_success_over_hands", summary.mean_over_hands},
+                        {"per_hand", nlohmann::json::object()}, {"per_hand_object", nlohmann::json::array()},
+                        {"results", nlohmann::json::array()}};
+  for (size_t i = 0; i < records.size(); ++i) doc["results"].push_back(result_json(records[i], results[i]));
+  for (auto& [hand, rate] : summary.per_hand) {
+    std::vector<Pose> T;
+    std::vector<Eigen::VectorXd> q;
+    std::vector<eval::SimResult> rs;
+    for (size_t i = 0; i < records.size(); ++i)
+      if (records[i].hand == hand) T.push_back(Pose::from(records[i].T_w)), q.push_back(records[i].q), rs.push_back(results[i]);
+    doc["per_hand"][hand] = {{"success", rate}, {"diversity", num(eval::diversity(T, q, rs))}};
+  }
+  for (auto& [ho, rate] : summary.per_hand_object)
+    doc["per_hand_object"].push_back({{"hand", ho.first}, {"object", ho.second}, {"grasps", rate.grasps}, {"successes", rate.successes}});
+  auto dq = eval::displacement_quantiles(results);
+  doc["displacement_m"] = {{"n", dq.n}, {"p10", num(dq.p10)}, {"median", num(dq.median)}, {"p90", num(dq.p90)}, {"max", num(dq.max)}};
+  write_file_atomic(out, doc.dump(1) + "\n");
+  cache.commit(item, key, {out});
+  return {doc, true};
+}
+
+}  // namespace funco
