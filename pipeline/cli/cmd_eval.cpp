@@ -9,6 +9,7 @@
 
 #include "datasets/grasps/text_io.hpp"
 #include "datasets/hand/hand_registry.hpp"
+#include "datasets/object/object_cache.hpp"
 #include "pipeline/core/io.hpp"
 #include "stages/eval.hpp"
 #include "eval/grasp_seed.hpp"
@@ -78,7 +79,7 @@ Registrar reg("eval", "simulate grasps with the D(R,O) protocol (Simbody): --gra
   sub.add_option("--out", out_csv, "write per-grasp results: .json (the full result document) or CSV");
   sub.add_flag("--force", force, "simulate again even when the cached results are fresh");
   sub.add_option("--hand", hand, "with --demo: hand name (registered) or 'parametric'");
-  sub.add_option("--shape", shape, "with --demo: box | sphere | cylinder");
+  sub.add_option("--shape", shape, "with --demo: box | sphere | cylinder, or an object of the split (ycb+lemon)");
   sub.add_flag("--demo", demo, "simulate one grasp constructed by the approach seed");
   sub.add_flag("--filter", filter, "same as --mode filter");
   sub.add_option("--save", save, "with --demo: also write the constructed grasp as a grasp file");
@@ -89,12 +90,16 @@ Registrar reg("eval", "simulate grasps with the D(R,O) protocol (Simbody): --gra
     auto h = load_hand(data, hand);
     eval::SimOptions opt;
     opt.filter_mode = filter;
-    eval::GraspSimulator sim(h.model, h.functional, eval::make_demo_shape(shape), opt);
+    std::shared_ptr<const eval::ContactShape> object_shape;
+    if (shape.find('+') == std::string::npos) object_shape = eval::make_demo_shape(shape);
+    else object_shape = std::make_shared<eval::GridShape>(
+             std::make_shared<const object::ObjectModel>(object::load_object(g.cache_dir(), g.data_dir(), shape)));
+    eval::GraspSimulator sim(h.model, h.functional, object_shape, opt);
     auto grasp = eval::approach_grasp(sim);
     if (!save.empty()) {
       grasps::GraspRecord rec;
       rec.hand = hand;
-      rec.object = "shape+" + shape;
+      rec.object = shape.find('+') == std::string::npos ? "shape+" + shape : shape;
       rec.T_w = grasp.T_w.iso();
       rec.q = grasp.q;
       rec.method = "approach-seed";
