@@ -6,7 +6,7 @@ DATA  ?=
 CACHE ?= cache
 RUN   := $(FUNCO) --cache $(CACHE) $(if $(DATA),--data $(DATA),)
 
-.PHONY: all deps configure build test demo hands objects targets eval bench clean
+.PHONY: all deps configure build test demo hands objects targets eval report bench clean
 
 all: build
 
@@ -43,6 +43,13 @@ targets: build
 eval: build
 	@test -n "$(GRASPS)" || { echo "usage: make eval GRASPS=FILE [MODE=filter]"; exit 2; }
 	$(RUN) eval --grasps $(GRASPS) --mode $(MODE) --out $(basename $(GRASPS)).eval.json
+
+# make report RESULTS="a.eval.json b.eval.json" [REPORT=out/report]
+RESULTS ?=
+REPORT  ?= out/report
+report: build
+	@test -n "$(RESULTS)" || { echo "usage: make report RESULTS=\"a.eval.json ...\" (from make eval)"; exit 2; }
+	$(RUN) report --results $(RESULTS) --out $(REPORT)
 
 BENCHES ?= hands objects autograd data eval
 bench: build

@@ -47,5 +47,7 @@ add_test(NAME cli.eval_grasp_file COMMAND bash -c
    $f --cache ${cli_cache} --json eval --grasps $d/g.csv --out $d/r.csv --force | grep -q '\"mean_success_over_hands\":1.0';\
    grep -q '^parametric,shape+box,approach-seed,1,' $d/r.csv;\
    $f --cache ${cli_cache} eval --grasps $d/g.csv --out $d/r.json | grep -q '(cached)';\
-   grep -q '\"links_in_contact\"' $d/r.json")
+   grep -q '\"links_in_contact\"' $d/r.json;\
+   $f --cache ${cli_cache} report --results $d/r.json --out $d/report >/dev/null;\
+   grep -q '| approach-seed | 100.0 | 100.0 |' $d/report/report.md; test -s $d/report/report.html")
 funco_cli_test(eval_needs_input 2 "give --grasps FILE or --demo" eval)

@@ -1,0 +1,465 @@
+#include "eval/report.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <set>
+#include <sstream>
+
+#include <Eigen/Geometry>
+#include <nlohmann/json.hpp>
+
+#include "datasets/hand/hand_registry.hpp"
+#include "datasets/object/object_cache.hpp"
+#include "eval/contact_shape.hpp"
+#include "eval/plots.hpp"
+#include "models/hand/grasp_render.hpp"
+#include "models/render/canvas.hpp"
+#include "pipeline/core/error.hpp"
+#include "pipeline/core/io.hpp"
+
+namespace funco::eval {
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+namespace {
+
+const std::vector<std::string> kSeen = {"allegro", "barrett", "shadowhand"};
+const std::vector<std::string> kUnseen = {"leaphand", "xhand", "robotiq_3finger", "dclaw", "ezgripper", "revo2"};
+
+double num(const json& j, const std::string& where) {
+  if (!j.is_number()) fail_input(where, "expected a number");
+  return j.get<double>();
+}
+Eigen::VectorXd vec(const json& j, const std::string& where, int size = -1) {
+  if (!j.is_array()) fail_input(where, "expected an array of numbers");
+  if (size >= 0 && int(j.size()) != size) fail_input(where, "expected " + std::to_string(size) + " numbers");
+  Eigen::VectorXd v(Eigen::Index(j.size()));
+  for (size_t i = 0; i < j.size(); ++i) v[Eigen::Index(i)] = num(j[i], where);
+  return v;
+}
+std::string str(const json& r, const char* key, const std::string& where, bool required) {
+  if (!r.contains(key)) {
+    if (required) fail_input(where, std::string("missing \"") + key + "\"");
+    return "";
+  }
+  if (!r[key].is_string()) fail_input(where + "." + key, "expected a string");
+  return r[key].get<std::string>();
+}
+
+std::string f1(double v, const char* f = "%.1f") {
+  if (!std::isfinite(v)) return "–";
+  char b[64];
+  std::snprintf(b, sizeof b, f, v);
+  return b;
+}
+std::string pct(double rate) { return f1(100 * rate); }
+std::string esc(const std::string& s) {
+  std::string o;
+  for (char c : s) o += c == '<' ? "&lt;" : c == '>' ? "&gt;" : c == '&' ? "&amp;" : c == '"' ? "&quot;" : std::string(1, c);
+  return o;
+}
+double mean_of(const std::vector<double>& v) {
+  if (v.empty()) return NAN;
+  double s = 0;
+  for (double x : v) s += x;
+  return s / double(v.size());
+}
+
+// A table built once, printed as Markdown and as HTML.
+struct Table {
+  std::vector<std::string> head;
+  std::vector<std::vector<std::string>> rows;
+  std::string md() const {
+    std::ostringstream o;
+    o << "|";
+    for (auto& h : head) o << " " << h << " |";
+    o << "\n|";
+    for (size_t i = 0; i < head.size(); ++i) o << (i ? " ---: |" : " --- |");
+    o << "\n";
+    for (auto& r : rows) {
+      o << "|";
+      for (auto& c : r) o << " " << c << " |";
+      o << "\n";
+    }
+    return o.str();
+  }
+  std::string html() const {
+    std::ostringstream o;
+    o << "<table><thead><tr>";
+    for (auto& h : head) o << "<th>" << esc(h) << "</th>";
+    o << "</tr></thead><tbody>\n";
+    for (auto& r : rows) {
+      o << "<tr>";
+      for (size_t i = 0; i < r.size(); ++i) o << (i ? "<td>" : "<td class=\"l\">") << esc(r[i]) << "</td>";
+      o << "</tr>\n";
+    }
+    o << "</tbody></table>\n";
+    return o.str();
+  }
+};
+
+// Markdown and HTML written side by side.
+struct Doc {
+  std::ostringstream md, html;
+  void h(int level, const std::string& s) {
+    md << std::string(size_t(level), '#') << " " << s << "\n\n";
+    html << "<h" << level << ">" << esc(s) << "</h" << level << ">\n";
+  }
+  void p(const std::string& s) {
+    md << s << "\n\n";
+    html << "<p>" << esc(s) << "</p>\n";
+  }
+  void table(const Table& t) {
+    md << t.md() << "\n";
+    html << t.html();
+  }
+  void image(const ReportImage& im) {
+    md << "![" << im.caption << "](" << im.file << ")\n\n";
+    html << "<figure><img src=\"" << esc(im.file) << "\" alt=\"" << esc(im.caption) << "\"><figcaption>" << esc(im.caption)
+         << "</figcaption></figure>\n";
+  }
+};
+
+const char* kCss =
+    "body{font-family:sans-serif;max-width:1100px;margin:2em auto;color:#222;line-height:1.4}"
+    "table{border-collapse:collapse;margin:0.5em 0 1.5em}th,td{border:1px solid #bbb;padding:3px 8px;text-align:right}"
+    "th{background:#eee}td.l{text-align:left}figure{margin:1em 0}img{max-width:100%;border:1px solid #ddd}"
+    "figcaption{font-size:90%;color:#555}";
+
+}  // namespace
+
+std::vector<ResultRecord> load_results(const fs::path& path) {
+  const std::string where = path.string();
+  json j;
+  try {
+    j = json::parse(read_file(path));
+  } catch (const json::parse_error& e) {
+    fail_input(where, std::string("not valid JSON: ") + e.what());
+  }
+  if (!j.is_object()) fail_input(where, "expected a JSON object with \"results\"");
+  if (!j.contains("results") || !j["results"].is_array()) fail_input(where, "missing \"results\" array");
+  const std::string stem = path.stem().string();
+  std::vector<ResultRecord> out;
+  for (size_t i = 0; i < j["results"].size(); ++i) {
+    const json& r = j["results"][i];
+    const std::string w = where + ": results[" + std::to_string(i) + "]";
+    if (!r.is_object()) fail_input(w, "expected an object");
+    ResultRecord rec;
+    rec.source = where;
+    rec.hand = str(r, "hand", w, true);
+    rec.object = str(r, "object", w, true);
+    if (rec.hand.empty() || rec.object.empty()) fail_input(w, "empty \"hand\" or \"object\"");
+    rec.method = str(r, "method", w, false);
+    if (rec.method.empty()) rec.method = stem;
+    if (!r.contains("success") || !r["success"].is_boolean()) fail_input(w + ".success", "expected true or false");
+    rec.sim.success = r["success"].get<bool>();
+    rec.sim.failure = str(r, "failure", w, false);
+    if (r.contains("displacement_m") && !r["displacement_m"].is_null())
+      rec.sim.displacement = num(r["displacement_m"], w + ".displacement_m");
+    if (r.contains("final_position_m") && !r["final_position_m"].is_null())
+      rec.sim.final_position = vec(r["final_position_m"], w + ".final_position_m", 3);
+    if (r.contains("links_in_contact") && r["links_in_contact"].is_number_integer())
+      rec.sim.links_in_contact = r["links_in_contact"].get<int>();
+    if (r.contains("cpu_s") && r["cpu_s"].is_number()) rec.sim.cpu_seconds = r["cpu_s"].get<double>();
+    if (!r.contains("t") || !r.contains("quat_wxyz") || !r.contains("q")) fail_input(w, "missing \"t\", \"quat_wxyz\" or \"q\"");
+    rec.T_w.t = vec(r["t"], w + ".t", 3);
+    Eigen::Vector4d qw = vec(r["quat_wxyz"], w + ".quat_wxyz", 4);
+    if (!(qw.norm() > 1e-9) || !qw.allFinite()) fail_input(w + ".quat_wxyz", "not a rotation (zero or non-finite)");
+    rec.T_w.R = Eigen::Quaterniond(qw[0], qw[1], qw[2], qw[3]).normalized().toRotationMatrix();
+    rec.q = vec(r["q"], w + ".q");
+    out.push_back(std::move(rec));
+  }
+  return out;
+}
+
+HandGroup hand_group(const std::string& hand) {
+  if (std::find(kSeen.begin(), kSeen.end(), hand) != kSeen.end()) return HandGroup::seen;
+  if (std::find(kUnseen.begin(), kUnseen.end(), hand) != kUnseen.end()) return HandGroup::unseen;
+  return HandGroup::other;
+}
+
+std::vector<std::string> order_hands(std::vector<std::string> hands) {
+  std::sort(hands.begin(), hands.end());
+  hands.erase(std::unique(hands.begin(), hands.end()), hands.end());
+  auto rank = [](const std::string& h) {
+    auto s = std::find(kSeen.begin(), kSeen.end(), h) - kSeen.begin();
+    if (s < long(kSeen.size())) return long(s);
+    auto u = std::find(kUnseen.begin(), kUnseen.end(), h) - kUnseen.begin();
+    if (u < long(kUnseen.size())) return long(kSeen.size() + u);
+    return long(kSeen.size() + kUnseen.size());
+  };
+  std::stable_sort(hands.begin(), hands.end(), [&](auto& a, auto& b) { return rank(a) < rank(b); });
+  return hands;
+}
+
+ReportData summarize_report(const std::vector<ResultRecord>& records, const std::string& title) {
+  ReportData d;
+  d.title = title;
+  d.total = records.size();
+  std::vector<std::string> hands;
+  std::set<std::string> objects;
+  for (auto& r : records) {
+    if (std::find(d.methods.begin(), d.methods.end(), r.method) == d.methods.end()) d.methods.push_back(r.method);
+    hands.push_back(r.hand);
+    objects.insert(r.object);
+  }
+  d.hands = order_hands(hands);
+  d.objects.assign(objects.begin(), objects.end());
+  for (auto& m : d.methods) {
+    MethodStats st;
+    st.method = m;
+    std::vector<std::string> hn, on;
+    std::vector<SimResult> sims;
+    for (auto& r : records)
+      if (r.method == m) hn.push_back(r.hand), on.push_back(r.object), sims.push_back(r.sim);
+    st.success = summarize_success(hn, on, sims);
+    st.displacement_all = displacement_quantiles(sims);
+    std::vector<double> seen, unseen;
+    for (auto& h : d.hands) {
+      std::vector<Pose> T;
+      std::vector<Eigen::VectorXd> q;
+      std::vector<SimResult> s;
+      for (auto& r : records)
+        if (r.method == m && r.hand == h) T.push_back(r.T_w), q.push_back(r.q), s.push_back(r.sim);
+      if (s.empty()) continue;
+      st.grasps[h] = s.size();
+      st.successes[h] = size_t(std::count_if(s.begin(), s.end(), [](auto& x) { return x.success; }));
+      st.diversity[h] = diversity(T, q, s);
+      st.displacement[h] = displacement_quantiles(s);
+      if (hand_group(h) == HandGroup::seen) seen.push_back(st.success.per_hand.at(h));
+      if (hand_group(h) == HandGroup::unseen) unseen.push_back(st.success.per_hand.at(h));
+    }
+    st.seen_mean = mean_of(seen);
+    st.unseen_mean = mean_of(unseen);
+    d.stats.push_back(std::move(st));
+  }
+  return d;
+}
+
+ReportText format_report(const ReportData& d, const std::vector<ReportImage>& plots, const std::vector<ReportImage>& renders,
+                         const std::vector<std::string>& notes) {
+  Doc doc;
+  doc.h(1, d.title);
+  doc.p(std::to_string(d.total) + " grasps, " + std::to_string(d.methods.size()) + " method(s), " +
+        std::to_string(d.hands.size()) + " hand(s), " + std::to_string(d.objects.size()) + " object(s).");
+
+  bool any_seen = false, any_unseen = false;
+  for (auto& h : d.hands) any_seen |= hand_group(h) == HandGroup::seen, any_unseen |= hand_group(h) == HandGroup::unseen;
+  doc.h(2, "Success rate (%)");
+  doc.p("Per hand: mean over the hand's objects of the per-object success rate; Mean: mean over the hands "
+        "(the paper's headline number, Table I). Seen / Unseen: mean over the seen (allegro, barrett, shadowhand) "
+        "and unseen hands present.");
+  Table t;
+  t.head = {"Method"};
+  for (auto& h : d.hands) t.head.push_back(h + (hand_group(h) == HandGroup::seen ? " (seen)" : hand_group(h) == HandGroup::unseen ? " (unseen)" : ""));
+  if (any_seen) t.head.push_back("Seen mean");
+  if (any_unseen) t.head.push_back("Unseen mean");
+  t.head.push_back("Mean");
+  for (auto& st : d.stats) {
+    std::vector<std::string> row = {st.method};
+    for (auto& h : d.hands) row.push_back(st.success.per_hand.count(h) ? pct(st.success.per_hand.at(h)) : "–");
+    if (any_seen) row.push_back(pct(st.seen_mean));
+    if (any_unseen) row.push_back(pct(st.unseen_mean));
+    row.push_back(pct(st.success.mean_over_hands));
+    t.rows.push_back(row);
+  }
+  doc.table(t);
+
+  doc.h(2, "Grasp counts (successes / grasps)");
+  Table c;
+  c.head = {"Method"};
+  for (auto& h : d.hands) c.head.push_back(h);
+  c.head.push_back("Total");
+  for (auto& st : d.stats) {
+    std::vector<std::string> row = {st.method};
+    size_t n = 0, s = 0;
+    for (auto& h : d.hands) {
+      if (!st.grasps.count(h)) {
+        row.push_back("–");
+        continue;
+      }
+      row.push_back(std::to_string(st.successes.at(h)) + " / " + std::to_string(st.grasps.at(h)));
+      n += st.grasps.at(h), s += st.successes.at(h);
+    }
+    row.push_back(std::to_string(s) + " / " + std::to_string(n));
+    c.rows.push_back(row);
+  }
+  doc.table(c);
+
+  doc.h(2, "Success rate per object (%)");
+  for (auto& st : d.stats) {
+    doc.h(3, "Method " + st.method);
+    Table o;
+    o.head = {"Object"};
+    for (auto& h : d.hands) o.head.push_back(h);
+    o.head.push_back("Mean over hands");
+    for (auto& obj : d.objects) {
+      if (!st.success.per_object.count(obj)) continue;
+      std::vector<std::string> row = {obj};
+      for (auto& h : d.hands) {
+        auto it = st.success.per_hand_object.find({h, obj});
+        row.push_back(it == st.success.per_hand_object.end()
+                          ? "–"
+                          : pct(it->second.rate()) + " (" + std::to_string(it->second.successes) + "/" +
+                                std::to_string(it->second.grasps) + ")");
+      }
+      row.push_back(pct(st.success.per_object.at(obj)));
+      o.rows.push_back(row);
+    }
+    doc.table(o);
+  }
+
+  doc.h(2, "Diversity of the successful grasps");
+  doc.p("Mean over the state dimensions [wrist translation (m), wrist axis-angle (rad), joints (rad or m)] of the "
+        "sample standard deviation: mixed state units, comparable between methods on the same hand only. "
+        "– means fewer than 2 successes.");
+  Table dv;
+  dv.head = {"Method"};
+  for (auto& h : d.hands) dv.head.push_back(h);
+  for (auto& st : d.stats) {
+    std::vector<std::string> row = {st.method};
+    for (auto& h : d.hands) row.push_back(st.diversity.count(h) ? f1(st.diversity.at(h), "%.3f") : "–");
+    dv.rows.push_back(row);
+  }
+  doc.table(dv);
+
+  doc.h(2, "Object displacement (cm)");
+  doc.p("Displacement of the object over the disturbance phases, of every grasp that ran to the end (n); "
+        "success requires < 2 cm. Quantiles interpolate linearly (numpy's default).");
+  Table dq;
+  dq.head = {"Method", "Hand", "n", "min", "p10", "p25", "median", "p75", "p90", "max"};
+  auto qrow = [&](const std::string& m, const std::string& h, const Quantiles& q) {
+    dq.rows.push_back({m, h, std::to_string(q.n), f1(100 * q.min, "%.2f"), f1(100 * q.p10, "%.2f"), f1(100 * q.p25, "%.2f"),
+                       f1(100 * q.median, "%.2f"), f1(100 * q.p75, "%.2f"), f1(100 * q.p90, "%.2f"), f1(100 * q.max, "%.2f")});
+  };
+  for (auto& st : d.stats) {
+    for (auto& h : d.hands)
+      if (st.displacement.count(h)) qrow(st.method, h, st.displacement.at(h));
+    qrow(st.method, "all", st.displacement_all);
+  }
+  doc.table(dq);
+
+  if (!plots.empty()) {
+    doc.h(2, "Plots");
+    for (auto& im : plots) doc.image(im);
+  }
+  if (!renders.empty()) {
+    doc.h(2, "Sample grasps");
+    for (auto& im : renders) doc.image(im);
+  }
+  if (!notes.empty()) {
+    doc.h(2, "Notes");
+    for (auto& n : notes) doc.p(n);
+  }
+  ReportText out;
+  out.markdown = doc.md.str();
+  out.html = "<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>" + esc(d.title) + "</title><style>" + kCss +
+             "</style></head><body>\n" + doc.html.str() + "</body></html>\n";
+  return out;
+}
+
+namespace {
+
+// Sample grasps to render: successes and failures alternating, in file order.
+std::vector<size_t> pick_renders(const std::vector<ResultRecord>& rec, int n) {
+  std::vector<size_t> ok, bad, out;
+  for (size_t i = 0; i < rec.size(); ++i) (rec[i].sim.success ? ok : bad).push_back(i);
+  size_t a = 0, b = 0;
+  while (int(out.size()) < n && (a < ok.size() || b < bad.size())) {
+    if (a < ok.size()) out.push_back(ok[a++]);
+    if (int(out.size()) < n && b < bad.size()) out.push_back(bad[b++]);
+  }
+  return out;
+}
+
+}  // namespace
+
+ReportOutput write_report(const std::vector<fs::path>& results, const fs::path& out, const ReportOptions& opt) {
+  if (results.empty()) fail_input("--results", "no result file given");
+  std::vector<ResultRecord> records;
+  for (auto& p : results) {
+    auto r = load_results(p);
+    records.insert(records.end(), r.begin(), r.end());
+  }
+  if (records.empty()) fail_input(results.front().string(), "no results in the given file(s)");
+  ReportOutput ro;
+  ro.data = summarize_report(records, opt.title);
+  const ReportData& d = ro.data;
+  std::error_code ec;
+  fs::create_directories(out / "plots", ec);
+  if (ec) fail_input(out.string(), "cannot create the report folder: " + ec.message());
+
+  std::vector<ReportImage> plots;
+  {
+    std::vector<std::vector<double>> v;
+    for (auto& st : d.stats) {
+      std::vector<double> row;
+      for (auto& h : d.hands) row.push_back(st.success.per_hand.count(h) ? st.success.per_hand.at(h) : NAN);
+      v.push_back(row);
+    }
+    write_png((out / "plots/success_per_hand.png").string(),
+              plot_grouped_bars(d.hands, d.methods, v, "Success rate per hand", "success rate (%)"));
+    ro.files.push_back(out / "plots/success_per_hand.png");
+    plots.push_back({"plots/success_per_hand.png", "Success rate per hand (mean over objects), one bar per method."});
+    std::vector<std::vector<double>> disp(d.methods.size());
+    for (auto& r : records) {
+      size_t m = size_t(std::find(d.methods.begin(), d.methods.end(), r.method) - d.methods.begin());
+      if (std::isfinite(r.sim.displacement)) disp[m].push_back(100 * r.sim.displacement);
+    }
+    write_png((out / "plots/displacement_hist.png").string(),
+              plot_histogram(disp, d.methods, 10.0, 40, 2.0, "2 cm success threshold", "Object displacement",
+                             "displacement (cm)"));
+    ro.files.push_back(out / "plots/displacement_hist.png");
+    plots.push_back({"plots/displacement_hist.png",
+                     "Object displacement of the grasps that ran to the end (0.25 cm bins; the last bin holds >= 10 cm)."});
+  }
+
+  std::vector<ReportImage> renders;
+  if (opt.renders > 0) {
+    fs::create_directories(out / "renders", ec);
+    if (ec) fail_input(out.string(), "cannot create the renders folder: " + ec.message());
+    std::map<std::string, std::unique_ptr<LoadedHand>> hands;
+    int k = 0;
+    // Without a data folder only the parametric hand on demo shapes can be drawn: pick among those.
+    auto renderable = [&](const ResultRecord& r) {
+      return !opt.data_dir.empty() || (r.hand == "parametric" && r.object.rfind("shape+", 0) == 0);
+    };
+    std::vector<ResultRecord> candidates;
+    for (auto& r : records)
+      if (renderable(r)) candidates.push_back(r);
+    if (candidates.size() < records.size())
+      ro.notes.push_back(std::to_string(records.size() - candidates.size()) +
+                         " grasp(s) not considered for renders: their hand or object needs the data folder (not found)");
+    for (size_t i : pick_renders(candidates, opt.renders)) {
+      const ResultRecord& r = candidates[i];
+      const bool shape = r.object.rfind("shape+", 0) == 0;
+      const std::string label = r.method + " / " + r.hand + " / " + r.object;
+      try {
+        auto& hp = hands[r.hand];
+        if (!hp) hp = std::make_unique<LoadedHand>(load_hand(opt.data_dir, r.hand));
+        if (r.q.size() != hp->model.dof())
+          fail_input(r.source, label + ": q has " + std::to_string(r.q.size()) + " values, the hand " +
+                                   std::to_string(hp->model.dof()) + " joints");
+        object::TriMesh mesh = shape ? make_demo_shape(r.object.substr(6))->mesh()
+                                     : object::load_object(opt.cache_root, opt.data_dir, r.object).mesh;
+        std::string title = label + (r.sim.success ? ": success" : ": failed (" + r.sim.failure + ")");
+        cv::Mat img = render_grasp(hp->model, r.T_w, r.q, mesh.vertices, mesh.triangles, title);
+        std::string file = "renders/grasp_" + std::to_string(k++) + ".png";
+        write_png((out / file).string(), img);
+        ro.files.push_back(out / file);
+        renders.push_back({file, title});
+      } catch (const std::exception& e) {  // a render is an illustration: note it, keep the report
+        ro.notes.push_back("render of " + label + " skipped: " + e.what());
+      }
+    }
+  }
+  ReportText text = format_report(d, plots, renders, ro.notes);
+  write_file_atomic(out / "report.md", text.markdown);
+  write_file_atomic(out / "report.html", text.html);
+  ro.files.push_back(out / "report.md");
+  ro.files.push_back(out / "report.html");
+  return ro;
+}
+
+}  // namespace funco::eval

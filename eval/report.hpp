@@ -1,0 +1,82 @@
+#pragma once
+// `funco report`: offline evaluation reports (DESIGN §9, §12) from the result JSON files of `funco eval --out`.
+// Numbers come from eval/metrics.hpp; this module only groups the records, lays out the tables and writes
+// report.md, report.html (inline CSS, images as relative PNG links) and the PNG plots / renders.
+#include <filesystem>
+#include <map>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "eval/metrics.hpp"
+#include "eval/simulator.hpp"
+#include "models/hand/pose.hpp"
+
+namespace funco::eval {
+
+// One evaluated grasp as read back from a result file.
+struct ResultRecord {
+  std::string hand, object, method;
+  SimResult sim;  // success, failure, displacement (NaN when null), final_position, links_in_contact, cpu_seconds
+  Pose T_w;
+  Eigen::VectorXd q;
+  std::string source;  // the result file
+};
+
+// Reads a result file; an empty "method" becomes the file's stem. InputError naming the file and the problem.
+std::vector<ResultRecord> load_results(const std::filesystem::path& path);
+
+// Seen hands (allegro, barrett, shadowhand), then unseen (leaphand, xhand, robotiq_3finger, dclaw, ezgripper,
+// revo2), then any others alphabetically; duplicates removed.
+std::vector<std::string> order_hands(std::vector<std::string> hands);
+enum class HandGroup { seen, unseen, other };
+HandGroup hand_group(const std::string& hand);
+
+struct MethodStats {
+  std::string method;
+  SuccessSummary success;                 // over this method's records
+  std::map<std::string, double> diversity;  // per hand, mixed state units; NaN with < 2 successes
+  std::map<std::string, size_t> grasps, successes;  // per hand
+  std::map<std::string, Quantiles> displacement;    // per hand
+  Quantiles displacement_all;
+  double seen_mean = NAN, unseen_mean = NAN;  // mean of per-hand rates over the hands of the group present
+};
+
+struct ReportData {
+  std::string title;
+  std::vector<std::string> methods;  // in order of first appearance
+  std::vector<std::string> hands;    // order_hands
+  std::vector<std::string> objects;  // sorted
+  std::vector<MethodStats> stats;    // one per method
+  size_t total = 0;
+};
+ReportData summarize_report(const std::vector<ResultRecord>& records, const std::string& title);
+
+struct ReportImage {
+  std::string file;     // relative to the report folder
+  std::string caption;
+};
+struct ReportText {
+  std::string markdown, html;
+};
+// Tables, numbers and image links (no file I/O). notes: lines shown under "Notes" (skipped renders...).
+ReportText format_report(const ReportData& data, const std::vector<ReportImage>& plots,
+                         const std::vector<ReportImage>& renders, const std::vector<std::string>& notes);
+
+struct ReportOptions {
+  std::string title = "FunCo-Grasp evaluation report";
+  int renders = 4;                   // sample grasps to render (successes and failures alternating)
+  std::filesystem::path data_dir;    // empty: renders needing the data folder are skipped with a note
+  std::filesystem::path cache_root;  // object cache
+};
+struct ReportOutput {
+  ReportData data;
+  std::vector<std::filesystem::path> files;  // every file written
+  std::vector<std::string> notes;
+};
+// Reads the result files, writes out/report.md, out/report.html, out/plots/*.png, out/renders/*.png atomically.
+ReportOutput write_report(const std::vector<std::filesystem::path>& results, const std::filesystem::path& out,
+                          const ReportOptions& opt);
+
+}  // namespace funco::eval
