@@ -188,13 +188,7 @@ void write_grasp_set(const std::filesystem::path& path, const std::vector<GraspR
 }
 
 GraspSet read_grasp_set(const std::filesystem::path& path) {
-  std::string bytes;
-  try {
-    bytes = read_file(path);
-  } catch (const InputError& e) {
-    throw CorruptCache(e.what());
-  }
-  return decode_grasp_set(bytes, path.string());
+  return decode_grasp_set(read_cache_file(path), path.string());
 }
 
 GraspSetManifest read_grasp_set_manifest(const std::filesystem::path& path) {

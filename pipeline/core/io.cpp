@@ -88,13 +88,16 @@ void save_blob(const fs::path& path, std::string_view kind, uint32_t version, st
   write_file_atomic(path, w.bytes());
 }
 
-std::string load_blob(const fs::path& path, std::string_view kind, uint32_t version) {
-  std::string bytes;
+std::string read_cache_file(const fs::path& path) {
   try {
-    bytes = read_file(path);
+    return read_file(path);
   } catch (const InputError& e) {
     throw CorruptCache(e.what());
   }
+}
+
+std::string load_blob(const fs::path& path, std::string_view kind, uint32_t version) {
+  std::string bytes = read_cache_file(path);
   BinReader r(bytes, path.string());
   char magic[8];
   r.get_raw(magic, 8);

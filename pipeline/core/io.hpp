@@ -13,6 +13,7 @@
 namespace funco {
 
 std::string read_file(const std::filesystem::path& path);  // InputError naming the file on failure
+std::string read_cache_file(const std::filesystem::path& path);  // the same failure as CorruptCache (rebuild it)
 // Writes to path.tmp.<pid>, fsyncs, renames: readers see the old file or the whole new one.
 void write_file_atomic(const std::filesystem::path& path, std::string_view bytes);
 

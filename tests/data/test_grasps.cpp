@@ -2,6 +2,8 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include "tests/support/support.hpp"
+
 #include <cmath>
 #include <random>
 
@@ -19,16 +21,9 @@ using namespace funco;
 using namespace funco::grasps;
 using ::testing::HasSubstr;
 
-namespace {
+using funco::test::expect_input_error;
 
-template <class F> void expect_input_error(F&& f, std::initializer_list<std::string> fragments) {
-  try {
-    f();
-    ADD_FAILURE() << "no InputError thrown";
-  } catch (const InputError& e) {
-    for (auto& s : fragments) EXPECT_THAT(e.what(), HasSubstr(s));
-  }
-}
+namespace {
 
 // Elementary rotations written out by hand (independent of Eigen's AngleAxis).
 Eigen::Matrix3d Rx(double a) {

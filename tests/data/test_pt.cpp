@@ -24,16 +24,6 @@ using ::testing::HasSubstr;
 using namespace funco::test;
 namespace {
 
-// Expects an InputError whose message contains every fragment.
-template <class F> void expect_input_error(F&& f, std::initializer_list<std::string> fragments) {
-  try {
-    f();
-    ADD_FAILURE() << "no InputError thrown";
-  } catch (const InputError& e) {
-    for (auto& s : fragments) EXPECT_THAT(e.what(), HasSubstr(s));
-  }
-}
-
 // Deep equality of value trees (floats bitwise, so NaN round-trips are checked too).
 void expect_same(const PyValue& a, const PyValue& b, const std::string& path = "root") {
   ASSERT_EQ(a.kind(), b.kind()) << path;

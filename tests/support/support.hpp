@@ -3,12 +3,28 @@
 #include <filesystem>
 #include <string>
 
+#include <initializer_list>
+
+#include <gmock/gmock.h>
 #include <gtest/gtest.h>
+
+#include "pipeline/core/error.hpp"
 
 namespace funco::test {
 
 // The data folder, or empty when absent (tests then GTEST_SKIP with a message).
 std::filesystem::path data_dir();
+
+// Expects f() to throw an InputError whose message contains every fragment.
+template <class F>
+void expect_input_error(F&& f, std::initializer_list<std::string> fragments) {
+  try {
+    f();
+    ADD_FAILURE() << "no InputError thrown";
+  } catch (const InputError& e) {
+    for (auto& s : fragments) EXPECT_THAT(e.what(), ::testing::HasSubstr(s));
+  }
+}
 
 }  // namespace funco::test
 
