@@ -107,14 +107,7 @@ void gemm_st(bool ta, bool tb, int64_t M, int64_t N, int64_t K, float alpha, con
 
 void gemm(bool ta, bool tb, int64_t M, int64_t N, int64_t K, float alpha, const float* A, int64_t lda,
           const float* B, int64_t ldb, float beta, float* C, int64_t ldc) {
-  if (beta != 1.f)
-    for (int64_t i = 0; i < M; ++i) {
-      float* c = C + i * ldc;
-      if (beta == 0.f)
-        std::memset(c, 0, size_t(N) * sizeof(float));
-      else
-        for (int64_t j = 0; j < N; ++j) c[j] *= beta;
-    }
+  scale_c(M, N, beta, C, ldc);
   add_flops(uint64_t(2) * uint64_t(M) * uint64_t(N) * uint64_t(K));
   // Partition the output into a shape-determined number of blocks (rows if tall enough, else
   // columns); threads only decide who computes which block, never the arithmetic.
