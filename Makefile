@@ -6,7 +6,7 @@ DATA  ?=
 CACHE ?= cache
 RUN   := $(FUNCO) --cache $(CACHE) $(if $(DATA),--data $(DATA),)
 
-.PHONY: all deps configure build test demo hands objects targets eval report bench clean
+.PHONY: all deps configure build test demo hands objects vqvae grasps grasps-stats targets eval report bench clean
 
 all: build
 
@@ -32,6 +32,21 @@ hands: build
 
 objects: build
 	$(RUN) objects --all
+
+# The frozen object encoder: trains on the train objects (cached) and installs models/checkpoints/vqvae.ckpt.
+VQ_EPOCHS ?= 40
+vqvae: build objects
+	$(RUN) vqvae --epochs $(VQ_EPOCHS) --install
+
+# The committed training set: synthesise + filter per hand x object; resumes where it stopped (each round of
+# candidates is cached), so `make grasps` after an interruption, or with a larger target, only runs what is missing.
+GRASP_TARGETS ?= --hand-target allegro=84 --hand-target barrett=136 --hand-target shadowhand=91
+GRASP_SET     ?= datasets/synthesised/train.fgs
+grasps: build objects
+	$(RUN) grasps --build $(GRASP_TARGETS) --out $(GRASP_SET)
+
+grasps-stats: build
+	$(RUN) grasps --stats --file $(GRASP_SET)
 
 # Stages that take a grasp file: make targets GRASPS=grasps.csv, make eval GRASPS=grasps.csv [MODE=filter]
 GRASPS ?=

@@ -54,6 +54,11 @@ ShapeMass SphereShape::mass(double density) const {
   return m;
 }
 
+void SphereShape::inside_box(Eigen::Vector3d& lo, Eigen::Vector3d& hi) const {
+  hi.setConstant(r_);
+  lo = -hi;
+}
+
 object::TriMesh SphereShape::mesh() const { return object::make_sphere(r_, 3); }
 std::string SphereShape::name() const { return "sphere_r" + std::to_string(int(std::lround(r_ * 1000))) + "mm"; }
 
@@ -90,6 +95,11 @@ ShapeMass BoxShape::mass(double density) const {
     return m;
   }
   return integrate_mass(*this, density);
+}
+
+void BoxShape::inside_box(Eigen::Vector3d& lo, Eigen::Vector3d& hi) const {
+  hi = half_;
+  lo = -hi;
 }
 
 object::TriMesh BoxShape::mesh() const { return object::make_box(2 * half_); }
@@ -136,6 +146,11 @@ ShapeMass CylinderShape::mass(double density) const {
   return integrate_mass(*this, density);
 }
 
+void CylinderShape::inside_box(Eigen::Vector3d& lo, Eigen::Vector3d& hi) const {
+  hi = Eigen::Vector3d(R_, R_, H_);
+  lo = -hi;
+}
+
 object::TriMesh CylinderShape::mesh() const { return object::make_cylinder(R_, 2 * H_, 48); }
 std::string CylinderShape::name() const {
   return "cylinder_r" + std::to_string(int(std::lround(R_ * 1000))) + "_h" + std::to_string(int(std::lround(H_ * 2000))) + "mm";
@@ -160,6 +175,24 @@ ShapeMass TransformedShape::mass(double density) const {
   return m;
 }
 
+void TransformedShape::inside_box(Eigen::Vector3d& lo, Eigen::Vector3d& hi) const {
+  Eigen::Vector3d ilo, ihi;
+  inner_->inside_box(ilo, ihi);
+  if (!(ilo.allFinite() && ihi.allFinite())) {  // an unbounded inner box: all of space
+    lo.setConstant(-INFINITY);
+    hi.setConstant(INFINITY);
+    return;
+  }
+  lo.setConstant(INFINITY);
+  hi.setConstant(-INFINITY);
+  for (int c = 0; c < 8; ++c) {
+    Eigen::Vector3d corner((c & 1) ? ihi.x() : ilo.x(), (c & 2) ? ihi.y() : ilo.y(), (c & 4) ? ihi.z() : ilo.z());
+    Eigen::Vector3d p = R_ * corner + t_;
+    lo = lo.cwiseMin(p);
+    hi = hi.cwiseMax(p);
+  }
+}
+
 object::TriMesh TransformedShape::mesh() const {
   object::TriMesh m = inner_->mesh();
   for (auto& v : m.vertices) v = R_ * v + t_;
@@ -172,6 +205,59 @@ GridShape::GridShape(std::shared_ptr<const object::ObjectModel> model) : model_(
   if (!model_ || model_->sdf.empty()) throw InputError("GridShape: object model has no SDF grid");
   if (!(model_->mass.mass > 0)) throw InputError("GridShape: object '" + model_->name + "' has no positive mass");
   for (auto& v : model_->mesh.vertices) radius_ = std::max(radius_, v.norm());
+  // Cells with at least one negative node, and their bounding box (see inside_box).
+  const object::SdfGrid& g = model_->sdf;
+  const auto& dims = g.dims();
+  const size_t nx = size_t(dims[0]), ny = size_t(dims[1]), nz = size_t(dims[2]);
+  if (nx < 2 || ny < 2 || nz < 2) throw InputError("GridShape: object '" + model_->name + "' has a degenerate SDF grid");
+  const std::vector<float>& v = g.values();
+  cell_may_be_inside_.assign((nx - 1) * (ny - 1) * (nz - 1), 0);
+  size_t lo[3] = {nx, ny, nz}, hi[3] = {0, 0, 0};
+  for (size_t k = 0; k + 1 < nz; ++k)
+    for (size_t j = 0; j + 1 < ny; ++j)
+      for (size_t i = 0; i + 1 < nx; ++i) {
+        bool neg = false;
+        for (int q = 0; q < 8 && !neg; ++q)
+          neg = !(v[(i + (q & 1)) + nx * ((j + ((q >> 1) & 1)) + ny * (k + ((q >> 2) & 1)))] >= 0);  // NaN counts as negative
+        if (!neg) continue;
+        cell_may_be_inside_[i + (nx - 1) * (j + (ny - 1) * k)] = 1;
+        const size_t c[3] = {i, j, k};
+        for (int a = 0; a < 3; ++a) lo[a] = std::min(lo[a], c[a]), hi[a] = std::max(hi[a], c[a]);
+      }
+  const size_t n[3] = {nx, ny, nz};
+  for (int a = 0; a < 3; ++a) {
+    if (lo[a] > hi[a]) {  // no negative node at all: nothing is inside
+      box_lo_.setConstant(INFINITY);
+      box_hi_.setConstant(-INFINITY);
+      break;
+    }
+    // A cell on the grid border also serves every point beyond that border (clamped lookup).
+    box_lo_[a] = lo[a] == 0 ? -INFINITY : g.origin()[a] + g.voxel() * double(lo[a]);
+    box_hi_[a] = hi[a] + 2 == n[a] ? INFINITY : g.origin()[a] + g.voxel() * double(hi[a] + 1);
+  }
+}
+
+void GridShape::inside_box(Eigen::Vector3d& lo, Eigen::Vector3d& hi) const {
+  lo = box_lo_;
+  hi = box_hi_;
+}
+
+bool GridShape::sdf_if_inside(const Eigen::Vector3d& p, double& d, Eigen::Vector3d& grad) const {
+  // The same cell choice as SdfGrid::eval: clamp to the grid, then the lower corner, at most n - 2.
+  const object::SdfGrid& g = model_->sdf;
+  const auto& dims = g.dims();
+  size_t c[3];
+  for (int a = 0; a < 3; ++a) {
+    const int n = dims[size_t(a)];
+    double u = (p[a] - g.origin()[a]) / g.voxel();
+    if (!(u >= 0)) u = 0;  // also NaN: the full evaluation below decides
+    else if (u > n - 1) u = n - 1;
+    c[a] = std::min(size_t(u), size_t(n - 2));
+  }
+  const size_t nx = size_t(dims[0]) - 1, ny = size_t(dims[1]) - 1;
+  if (!cell_may_be_inside_[c[0] + nx * (c[1] + ny * c[2])] && p.allFinite()) return false;
+  d = sdf(p, grad);
+  return true;
 }
 
 double GridShape::sdf(const Eigen::Vector3d& p, Eigen::Vector3d& grad) const {

@@ -3,8 +3,10 @@
 // gradient field (CPodes stalls on a discontinuous normal field, DESIGN §9), mass properties at a density,
 // and a triangle mesh for rendering. Analytic shapes for tests and benchmarks; GridShape adapts the object
 // models' grid SDF (models/object/sdf.hpp, smooth_grad).
+#include <cmath>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include <Eigen/Core>
 
@@ -37,6 +39,21 @@ class ContactShape {
   // Radius of a ball about the object-frame origin containing the shape (broad phase).
   virtual double bounding_radius() const = 0;
   virtual std::string name() const = 0;
+
+  // Contact fast path (exact culling: a culled point would have given no force anyway).
+  // Object-frame box containing every point where sdf < 0 (bounds may be infinite); sdf >= 0 outside it.
+  // Default: all of space.
+  virtual void inside_box(Eigen::Vector3d& lo, Eigen::Vector3d& hi) const {
+    lo.setConstant(-INFINITY);
+    hi.setConstant(INFINITY);
+  }
+  // For points inside inside_box (the caller tests that first). Returns false only where sdf(p) >= 0 is
+  // guaranteed (d and grad then unspecified); otherwise sets d = sdf(p, grad) and returns true. Default: always
+  // evaluates. GridShape skips grid cells whose 8 nodes are all >= 0 without interpolating.
+  virtual bool sdf_if_inside(const Eigen::Vector3d& p, double& d, Eigen::Vector3d& grad) const {
+    d = sdf(p, grad);
+    return true;
+  }
 };
 
 // Mass properties of {sdf < 0} by midpoint integration on an n^3 grid over the box [-r, r]^3
@@ -53,6 +70,7 @@ class SphereShape : public ContactShape {
   object::TriMesh mesh() const override;
   double bounding_radius() const override { return r_; }
   std::string name() const override;
+  void inside_box(Eigen::Vector3d& lo, Eigen::Vector3d& hi) const override;
 
  private:
   double r_;
@@ -69,6 +87,7 @@ class BoxShape : public ContactShape {
   object::TriMesh mesh() const override;
   double bounding_radius() const override { return half_.norm(); }
   std::string name() const override;
+  void inside_box(Eigen::Vector3d& lo, Eigen::Vector3d& hi) const override;
 
  private:
   Eigen::Vector3d half_;
@@ -85,6 +104,7 @@ class CylinderShape : public ContactShape {
   object::TriMesh mesh() const override;
   double bounding_radius() const override { return std::hypot(R_, H_); }
   std::string name() const override;
+  void inside_box(Eigen::Vector3d& lo, Eigen::Vector3d& hi) const override;
 
  private:
   double R_, H_, r_;  // radius, half height, rounding
@@ -100,6 +120,7 @@ class TransformedShape : public ContactShape {
   object::TriMesh mesh() const override;
   double bounding_radius() const override { return inner_->bounding_radius() + t_.norm(); }
   std::string name() const override { return inner_->name() + "@transformed"; }
+  void inside_box(Eigen::Vector3d& lo, Eigen::Vector3d& hi) const override;  // box of the inner box's corners
 
  private:
   std::shared_ptr<const ContactShape> inner_;
@@ -118,10 +139,18 @@ class GridShape : public ContactShape {
   object::TriMesh mesh() const override;
   double bounding_radius() const override { return radius_; }
   std::string name() const override;
+  // Box of the grid cells that have a negative node (infinite on a side where such cells touch the grid
+  // border: the extrapolation outside the grid copies the border cell). The interpolated value in a cell is a
+  // convex combination of its 8 nodes (plus a non-negative outside term), so cells without a negative node
+  // can only give sdf >= 0.
+  void inside_box(Eigen::Vector3d& lo, Eigen::Vector3d& hi) const override;
+  bool sdf_if_inside(const Eigen::Vector3d& p, double& d, Eigen::Vector3d& grad) const override;
 
  private:
   std::shared_ptr<const object::ObjectModel> model_;
   double radius_ = 0;
+  std::vector<unsigned char> cell_may_be_inside_;  // per grid cell (nx-1)(ny-1)(nz-1): some node < 0
+  Eigen::Vector3d box_lo_, box_hi_;
 };
 
 // "box", "sphere", "cylinder" with the toolkit's demo sizes (a 6 cm cube, r 3 cm sphere, r 3 cm x 10 cm

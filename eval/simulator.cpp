@@ -8,6 +8,8 @@
 #include <cmath>
 #include <cstdlib>
 
+#include <Eigen/Geometry>
+
 #include "eval/simbody_compat.hpp"
 
 #include "pipeline/core/error.hpp"
@@ -53,6 +55,30 @@ bool all_finite(const SimTK::Vector& y) {
   return true;
 }
 
+// Torque-free rotation of a rigid body (Euler's equations in the body frame, inertia I about the COM), RK4
+// on the unit quaternion and the body-frame angular velocity.
+void rotate_free(Eigen::Quaterniond& q, Eigen::Vector3d& w, const Eigen::Matrix3d& I, const Eigen::Matrix3d& I_inv,
+                 double h) {
+  auto dw = [&](const Eigen::Vector3d& w) -> Eigen::Vector3d { return I_inv * (-w.cross(I * w)); };
+  auto dq = [&](const Eigen::Vector4d& q, const Eigen::Vector3d& w) -> Eigen::Vector4d {
+    // (x y z w) coefficients of 0.5 q * (0, w)
+    Eigen::Quaterniond r = Eigen::Quaterniond(q[3], q[0], q[1], q[2]) * Eigen::Quaterniond(0, w.x(), w.y(), w.z());
+    return 0.5 * Eigen::Vector4d(r.x(), r.y(), r.z(), r.w());
+  };
+  const Eigen::Vector4d q0 = q.coeffs();
+  const Eigen::Vector4d k1q = dq(q0, w);
+  const Eigen::Vector3d k1w = dw(w);
+  const Eigen::Vector4d k2q = dq(q0 + 0.5 * h * k1q, w + 0.5 * h * k1w);
+  const Eigen::Vector3d k2w = dw(w + 0.5 * h * k1w);
+  const Eigen::Vector4d k3q = dq(q0 + 0.5 * h * k2q, w + 0.5 * h * k2w);
+  const Eigen::Vector3d k3w = dw(w + 0.5 * h * k2w);
+  const Eigen::Vector4d k4q = dq(q0 + h * k3q, w + h * k3w);
+  const Eigen::Vector3d k4w = dw(w + h * k3w);
+  q.coeffs() = q0 + h / 6 * (k1q + 2 * k2q + 2 * k3q + k4q);
+  q.normalize();
+  w += h / 6 * (k1w + 2 * k2w + 2 * k3w + k4w);
+}
+
 }  // namespace
 
 // Per-grasp-independent data derived once from the model: which Simbody body carries each link, body mass
@@ -79,6 +105,10 @@ struct GraspSimulator::Impl {
   std::vector<Pose> link_in_body;
   std::vector<std::vector<Eigen::Vector3d>> link_samples;  // link frame, for the FK-based penetration check
   int total_samples = 0;
+  // Bound on the distance of any hand sample from the root body origin, for every joint value: revolute
+  // joints keep distances to their axis point, so the chain sum |joint offsets| + |sample| bounds it
+  // (prismatic joints add their travel plus a margin for overshooting the soft stops).
+  double reach = 0;
 };
 
 namespace {
@@ -88,7 +118,12 @@ class ContactForce : public SimTK::Force::Custom::Implementation {
  public:
   ContactForce(const GraspSimulator::Impl& impl, const std::vector<SimTK::MobilizedBody>& mob, const SimTK::MobilizedBody& obj,
                const ContactShape& shape, const SimOptions& opt, Vec3 com)
-      : impl_(impl), mob_(mob), obj_(obj), shape_(shape), opt_(opt), com_(com), shape_radius_(shape.bounding_radius()) {}
+      : impl_(impl), mob_(mob), obj_(obj), shape_(shape), opt_(opt), com_(com), shape_radius_(shape.bounding_radius()) {
+    Eigen::Vector3d lo, hi;
+    shape.inside_box(lo, hi);
+    box_lo_ = to_vec3(lo);
+    box_hi_ = to_vec3(hi);
+  }
 
   void set_disturbance(const Vec3& f) { disturbance_ = f; }
   void set_deadline(double cpu_deadline) { deadline_ = cpu_deadline; }
@@ -109,7 +144,9 @@ class ContactForce : public SimTK::Force::Custom::Implementation {
       const auto& bd = impl_.bodies[b];
       if (bd.samples.empty()) continue;
       const SimTK::Transform& X_GB = mob_[b].getBodyTransform(s);
-      if ((X_GB * bd.centre - p_O).norm() > bd.radius + shape_radius_) continue;  // broad phase
+      const Vec3 c_G = X_GB * bd.centre - p_O;
+      if (c_G.norm() > bd.radius + shape_radius_) continue;  // broad phase: bounding balls
+      if (box_distance(~R_GO * c_G) > bd.radius) continue;   // body ball clear of the inside box
       const SimTK::SpatialVec& V_GB = mob_[b].getBodyVelocity(s);
       const SimTK::MobilizedBodyIndex bi = mob_[b].getMobilizedBodyIndex();
       for (const Vec3& pB : bd.samples) {
@@ -117,8 +154,13 @@ class ContactForce : public SimTK::Force::Custom::Implementation {
         Vec3 x_G = X_GB.p() + rB_G;
         Vec3 rO_G = x_G - p_O;
         Vec3 x_O = ~R_GO * rO_G;
+        // Exact culls (sdf >= 0 there, i.e. no force): outside the inside box, then the shape's own fast path.
+        if (!(x_O[0] >= box_lo_[0] && x_O[0] <= box_hi_[0] && x_O[1] >= box_lo_[1] && x_O[1] <= box_hi_[1] &&
+              x_O[2] >= box_lo_[2] && x_O[2] <= box_hi_[2]) && x_O.isFinite())
+          continue;
         Eigen::Vector3d g;
-        double d = shape_.sdf(Eigen::Vector3d(x_O[0], x_O[1], x_O[2]), g);
+        double d;
+        if (!shape_.sdf_if_inside(Eigen::Vector3d(x_O[0], x_O[1], x_O[2]), d, g)) continue;
         if (!(d < 0)) continue;
         Vec3 n = R_GO * Vec3(g.x(), g.y(), g.z());
         Vec3 v = (V_GB[1] + V_GB[0] % rB_G) - (V_GO[1] + V_GO[0] % rO_G);
@@ -137,6 +179,17 @@ class ContactForce : public SimTK::Force::Custom::Implementation {
   SimTK::Real calcPotentialEnergy(const SimTK::State&) const override { return 0; }
 
  private:
+  // Euclidean distance from p to the inside box (0 inside; NaN for a NaN point, which then is not culled).
+  double box_distance(const Vec3& p) const {
+    double s = 0;
+    for (int a = 0; a < 3; ++a) {
+      double e = std::max({box_lo_[a] - p[a], p[a] - box_hi_[a], 0.0});
+      if (std::isnan(p[a])) return NAN;
+      s += e * e;
+    }
+    return std::sqrt(s);
+  }
+
   const GraspSimulator::Impl& impl_;
   const std::vector<SimTK::MobilizedBody>& mob_;
   const SimTK::MobilizedBody& obj_;
@@ -144,6 +197,7 @@ class ContactForce : public SimTK::Force::Custom::Implementation {
   const SimOptions& opt_;
   Vec3 com_;
   double shape_radius_;
+  Vec3 box_lo_, box_hi_;  // ContactShape::inside_box, object frame
   Vec3 disturbance_{0, 0, 0};
   double deadline_ = INFINITY;
   mutable bool expired_ = false;  // sticky: once the budget is spent the result is discarded anyway
@@ -252,6 +306,14 @@ GraspSimulator::GraspSimulator(const HandModel& model, const FunctionalHand& fun
       for (auto& p : bd.samples) bd.radius = std::max(bd.radius, (p - bd.centre).norm());
     }
   }
+  std::vector<double> origin_reach(I.bodies.size(), 0.0);
+  for (size_t b = 1; b < I.bodies.size(); ++b) {  // parents come first (links are in topological order)
+    const auto& bd = I.bodies[b];
+    double travel = bd.type == JointType::Prismatic ? std::max(std::abs(bd.lo), std::abs(bd.hi)) + 0.05 : 0.0;
+    origin_reach[b] = origin_reach[size_t(bd.parent_body)] + bd.X_parent_joint.p().norm() + travel;
+  }
+  for (size_t b = 0; b < I.bodies.size(); ++b)
+    for (auto& p : I.bodies[b].samples) I.reach = std::max(I.reach, origin_reach[b] + p.norm());
 }
 
 GraspSimulator::~GraspSimulator() = default;
@@ -358,6 +420,82 @@ SimResult GraspSimulator::simulate(const Pose& T_w, const Eigen::VectorXd& q) co
   const Vec3 dirs[6] = {Vec3(1, 0, 0), Vec3(0, 1, 0), Vec3(0, 0, 1), Vec3(-1, 0, 0), Vec3(0, -1, 0), Vec3(0, 0, -1)};
   Vec3 p_close(0, 0, 0);
   double t = 0;
+  auto phase_end = [&](int phase) { return opt_.close_seconds + (phase == 0 ? 0 : phase * opt_.disturb_seconds); };
+  auto phase_accel = [&](int phase) { return phase == 0 ? Eigen::Vector3d::Zero() : Eigen::Vector3d(opt_.disturb_accel * to_eigen(dirs[phase - 1])); };
+  const double t_last = phase_end(6);
+
+  // Ballistic end: contact needs a hand sample (within I.reach of the root origin) inside the object's inside
+  // box (within box_radius of the object origin, itself within |com| of the COM). While the COM stays farther
+  // than `clearance` from the root, only the disturbance acts on the object: COM motion is piecewise
+  // quadratic, the rotation torque-free.
+  double clearance = -1;
+  {
+    Eigen::Vector3d lo, hi;
+    shape_->inside_box(lo, hi);
+    if (opt_.ballistic_exit && lo.allFinite() && hi.allFinite())
+      clearance = I.reach + lo.cwiseAbs().cwiseMax(hi.cwiseAbs()).norm() + mass_.com.norm() + 1e-3;
+  }
+  const Eigen::Vector3d root = T_w.t;
+  // True when the COM path from (c, v) at time t0 (in `phase`) to the protocol end keeps clear of the hand:
+  // sampled, with the largest speed times half the sample spacing as the bound between samples.
+  auto flight_is_clear = [&](Eigen::Vector3d c, Eigen::Vector3d v, int phase, double t0) {
+    if ((c - root).norm() <= clearance) return false;
+    for (int k = phase; k < 7; ++k) {
+      const double T = std::max(0.0, phase_end(k) - (k == phase ? t0 : phase_end(k - 1)));
+      const Eigen::Vector3d a = phase_accel(k);
+      const int n = 64;
+      const double h = T / n, vmax = v.norm() + a.norm() * T;
+      for (int i = 0; i <= n; ++i) {
+        double tau = i * h;
+        if ((c + v * tau + 0.5 * tau * tau * a - root).norm() - 0.5 * vmax * h <= clearance) return false;
+      }
+      c += v * T + 0.5 * T * T * a;
+      v += a * T;
+    }
+    return true;
+  };
+  // The rest of the protocol in closed form, with the checks of the integration loop at the same report times.
+  auto fly = [&](const SimTK::State& s, int phase0, Eigen::Vector3d c, Eigen::Vector3d v) {
+    res.ballistic_from = s.getTime();
+    res.steps = integ.getNumStepsTaken();
+    const SimTK::Rotation& R0 = object.getBodyRotation(s);
+    Eigen::Matrix3d R;
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 3; ++j) R(i, j) = R0.asMat33()(i, j);
+    Eigen::Quaterniond q(R);
+    Eigen::Vector3d w = R.transpose() * to_eigen(object.getBodyAngularVelocity(s));
+    const Eigen::Matrix3d In = 0.5 * (mass_.inertia + mass_.inertia.transpose());
+    const Eigen::Matrix3d In_inv = In.inverse();
+    auto origin = [&] { return Eigen::Vector3d(c - q.toRotationMatrix() * mass_.com); };
+    double tc = s.getTime();
+    for (int phase = phase0; phase < 7; ++phase) {
+      const double t_end = phase_end(phase);
+      const Eigen::Vector3d a = phase_accel(phase);
+      while (tc < t_end - 1e-12) {
+        const double t_report = std::min(tc + opt_.report_interval, t_end), T = t_report - tc;
+        const int n = std::max(1, int(std::ceil(T / 1e-3)));
+        for (int i = 0; i < n; ++i) rotate_free(q, w, In, In_inv, T / n);
+        c += v * T + 0.5 * T * T * a;
+        v += a * T;
+        tc = t_report;
+        if (origin().norm() > opt_.explode_distance) return res.simulated_seconds = tc, done("exploded");
+      }
+      if (phase == 0) {  // no sample can be inside the object: no contacts
+        p_close = to_vec3(origin());
+        res.closing_displacement = p_close.norm();
+        res.contacts_after_closing = 0;
+        res.links_in_contact = 0;
+      }
+    }
+    res.simulated_seconds = tc;
+    res.final_position = origin();
+    res.final_rotation = q.toRotationMatrix();
+    res.displacement = (res.final_position - to_eigen(p_close)).norm();
+    res.contacts_final = 0;
+    if (!(res.displacement <= opt_.success_displacement)) return done("displaced");
+    if (opt_.filter_mode && !(res.final_position.norm() <= opt_.filter_position)) return done("off origin");
+    return done("");
+  };
   try {
     for (int phase = 0; phase < 7; ++phase) {
       contact->set_disturbance(phase == 0 ? Vec3(0, 0, 0) : opt_.disturb_accel * mass_.mass * dirs[phase - 1]);
@@ -376,6 +514,12 @@ SimResult GraspSimulator::simulate(const Pose& T_w, const Eigen::VectorXd& q) co
         if (contact->expired() || thread_cpu_seconds() - cpu0 > opt_.cpu_budget) return res.simulated_seconds = t, done("timeout");
         if (integ.isSimulationOver() && integ.getTime() < t_end - 1e-12)
           return res.simulated_seconds = t, done("integrator failure: " + integ.getTerminationReasonString(integ.getTerminationReason()));
+        if (clearance > 0 && integ.getTime() < t_last - 1e-12) {
+          Vec3 c = object.findStationLocationInGround(s, to_vec3(mass_.com));
+          Vec3 v = object.findStationVelocityInGround(s, to_vec3(mass_.com));
+          if (flight_is_clear(to_eigen(c), to_eigen(v), phase, integ.getTime()))
+            return fly(s, phase, to_eigen(c), to_eigen(v));
+        }
       }
       if (phase == 0) {
         const SimTK::State& s = integ.getState();

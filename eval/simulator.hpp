@@ -18,6 +18,9 @@
 
 namespace funco::eval {
 
+// Bumped whenever a change can alter simulation outcomes; cached results (eval and grasps stages) key on it.
+constexpr int kSimulatorVersion = 2;
+
 struct SimOptions {
   // Protocol (DESIGN §9).
   double object_density = 500;       // kg/m^3
@@ -50,6 +53,10 @@ struct SimOptions {
   double explode_distance = 10.0;    // m: object farther than this from the origin = exploded (a free
                                      // object under the six disturbances ends 2.6 m away)
   double cpu_budget = 20.0;          // CPU seconds per grasp before it is stopped ("timeout")
+  // Once the object provably cannot touch the hand again (its COM path under the remaining pushes stays
+  // farther from the wrist than the hand's reach + the object's size), its remaining free flight is computed in
+  // closed form (COM) and by RK4 (torque-free rotation) instead of by CPodes. Same protocol, fewer steps.
+  bool ballistic_exit = true;
 };
 
 struct SimResult {
@@ -67,6 +74,7 @@ struct SimResult {
   double simulated_seconds = 0;
   double cpu_seconds = 0;
   long steps = 0;                      // internal integrator steps
+  double ballistic_from = NAN;         // s: simulated time from which the free flight was computed in closed form
 };
 
 // Outer (start) and inner (set-point) joint vectors of the closing rule, clamped to the limits.

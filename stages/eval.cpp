@@ -3,16 +3,15 @@
 #include <map>
 
 #include "datasets/grasps/text_io.hpp"
-#include "datasets/hand/hand_registry.hpp"
-#include "datasets/object/object_cache.hpp"
-#include "eval/contact_shape.hpp"
 #include "eval/metrics.hpp"
 #include "eval/simulator.hpp"
 #include "pipeline/core/cache.hpp"
 #include "pipeline/core/io.hpp"
+#include "stages/simulate.hpp"
 
 namespace funco {
 
+namespace fs = std::filesystem;
 static constexpr int kStageVersion = 1;
 
 namespace {
@@ -26,15 +25,12 @@ nlohmann::json result_json(const grasps::GraspRecord& g, const eval::SimResult& 
           {"t", {g.T_w.translation().x(), g.T_w.translation().y(), g.T_w.translation().z()}},
           {"quat_wxyz", {quat.w(), quat.x(), quat.y(), quat.z()}},
           {"q", std::vector<double>(g.q.data(), g.q.data() + g.q.size())},
-          {"success", r.success}, {"failure", r.failure}, {"displacement_m", num(r.displacement)},
+          {"success", r.success}, {"failure", r.failure}, {"displacement_m", num(r.displacement)}, {"ballistic_from_s", num(r.ballistic_from)},
           {"closing_displacement_m", num(r.closing_displacement)},
           {"final_position_m", {num(p.x()), num(p.y()), num(p.z())}},
           {"start_penetration_m", r.start_penetration}, {"links_in_contact", r.links_in_contact},
           {"contacts_final", r.contacts_final}, {"cpu_s", r.cpu_seconds}};
 }
-
-// Objects named "shape+box|sphere|cylinder" are the analytic shapes; others come from the objects stage.
-bool analytic(const std::string& object) { return object.rfind("shape+", 0) == 0; }
 
 }  // namespace
 
@@ -42,22 +38,14 @@ EvalStageResult run_eval_stage(const fs::path& cache_root, const fs::path& data_
                                bool filter_mode, int jobs, bool force) {
   auto records = grasps::read_grasps(grasp_file);
   if (records.empty()) throw InputError(grasp_file.string() + ": no grasps");
-  std::map<std::pair<std::string, std::string>, std::vector<size_t>> groups;  // (hand, object) -> records
-  for (size_t i = 0; i < records.size(); ++i) groups[{records[i].hand, records[i].object}].push_back(i);
-
   // Key: everything the simulation depends on, cheap to compute before simulating.
   eval::SimOptions opt;
   opt.filter_mode = filter_mode;
-  nlohmann::json key = {{"grasps", hex64(hash_file(grasp_file))}, {"filter", filter_mode}, {"hands", nlohmann::json::object()},
+  nlohmann::json key = {{"grasps", hex64(hash_file(grasp_file))}, {"filter", filter_mode}, {"simulator", eval::kSimulatorVersion}, {"hands", nlohmann::json::object()},
                         {"objects", nlohmann::json::object()}};
-  for (auto& [ho, idx] : groups) {
-    const auto& [hand, object] = ho;
-    if (hand != "parametric" && !key["hands"].contains(hand)) {
-      fs::path ann = annotation_path(hand);
-      key["hands"][hand] = {hex64(hash_file(ann)), hex64(hash_file(resolve_urdf(data_dir, load_annotation(ann).urdf, ann.string())))};
-    }
-    if (!analytic(object) && !key["objects"].contains(object))
-      key["objects"][object] = object::object_cache_key(object::find_object(data_dir, object).mesh_path, {});
+  for (auto& r : records) {
+    if (!key["hands"].contains(r.hand)) key["hands"][r.hand] = hand_key(data_dir, r.hand);
+    if (!key["objects"].contains(r.object)) key["objects"][r.object] = object_key(data_dir, r.object);
   }
   StageCache cache(cache_root, "eval", kStageVersion);
   std::string item = grasp_file.stem().string() + "." + key["grasps"].get<std::string>().substr(0, 8) +
@@ -68,27 +56,7 @@ EvalStageResult run_eval_stage(const fs::path& cache_root, const fs::path& data_
     if (!doc.is_discarded()) return {doc, false};
   }
 
-  std::vector<eval::SimResult> results(records.size());
-  std::map<std::string, LoadedHand> hands;
-  for (auto& [ho, idx] : groups) {
-    const auto& [hand, object] = ho;
-    if (!hands.count(hand)) hands.emplace(hand, load_hand(data_dir, hand));
-    const LoadedHand& h = hands.at(hand);
-    std::shared_ptr<const eval::ContactShape> shape;
-    if (analytic(object)) shape = eval::make_demo_shape(object.substr(6));
-    else shape = std::make_shared<eval::GridShape>(std::make_shared<const object::ObjectModel>(object::load_object(cache_root, data_dir, object)));
-    eval::GraspSimulator sim(h.model, h.functional, shape, opt);
-    std::vector<eval::GraspInput> in;
-    for (size_t i : idx) {
-      if (records[i].q.size() != h.model.dof())
-        fail_input(grasp_file.string(), "record " + std::to_string(i + 1) + ": hand '" + hand + "' has " +
-                                            std::to_string(h.model.dof()) + " joints, the record gives " +
-                                            std::to_string(records[i].q.size()));
-      in.push_back({Pose::from(records[i].T_w), records[i].q});
-    }
-    auto r = eval::evaluate_grasps(sim, in, jobs, hand + "/" + object);
-    for (size_t k = 0; k < idx.size(); ++k) results[idx[k]] = r[k];
-  }
+  std::vector<eval::SimResult> results = simulate_records(cache_root, data_dir, records, grasp_file.string(), opt, jobs);
 
   std::vector<std::string> hand_of, object_of;
   for (auto& r : records) hand_of.push_back(r.hand), object_of.push_back(r.object);

@@ -142,7 +142,19 @@ ObjectCode VqVae::encode(const Tensor& points) const {
   NoGradGuard ng;
   NormalizedCloud nc = prepare(points);
   const int64_t M = cfg_.patches(), G = cfg_.code_groups, D = cfg_.code_dim();
-  SetAbstraction::Output sa = encoder_(nc.points.unsqueeze(0));
+  // The encoder was trained on num_points-point clouds: a denser cloud would make the kNN patches smaller than
+  // in training, so it is thinned to an even stride of its canonical order (still a function of the set).
+  Tensor in = nc.points;
+  const int64_t N = in.size(0), P = cfg_.num_points;
+  if (N > P) {
+    std::vector<float> v(size_t(P * 3));
+    const Tensor dense = in.contiguous();
+    const float* src = dense.data();
+    for (int64_t i = 0; i < P; ++i)
+      for (int k = 0; k < 3; ++k) v[size_t(3 * i + k)] = src[3 * (i * N / P) + k];
+    in = Tensor::from({P, 3}, v);
+  }
+  SetAbstraction::Output sa = encoder_(in.unsqueeze(0));
   Quantized q = vector_quantize(reshape(sa.features, {M, G, D}), codebook);
   ObjectCode c;
   c.codes = q.codes;

@@ -4,6 +4,8 @@
 
 #include <random>
 
+#include <Eigen/Geometry>
+
 #include "eval/contact_shape.hpp"
 #include "models/object/object_model.hpp"
 #include "pipeline/core/error.hpp"
@@ -147,6 +149,80 @@ TEST(Shapes, GridAdapterAgreesWithTheAnalyticBox) {
   }
   EXPECT_NEAR(grid.mass(1000).mass, 1000 * 0.06 * 0.06 * 0.06, 1e-9);
   EXPECT_EQ(grid.name(), "cube");
+}
+
+// The contact fast path may only skip points where sdf >= 0: every point with sdf < 0 lies in inside_box,
+// and sdf_if_inside, when it evaluates, gives exactly sdf(p, grad). Checked by brute force on random points.
+void expect_exact_culling(const ContactShape& s, bool bounded, int n = 20000) {
+  Vector3d lo, hi;
+  s.inside_box(lo, hi);
+  if (bounded) {
+    EXPECT_TRUE(lo.allFinite() && hi.allFinite()) << s.name();
+  }
+  std::mt19937_64 rng(9);
+  std::uniform_real_distribution<double> u(-1, 1);
+  const double r = s.bounding_radius() * 1.5;
+  int inside = 0, skipped = 0;
+  for (int i = 0; i < n; ++i) {
+    // Half the points near the surface, where culling errors would show.
+    Vector3d p(u(rng) * r, u(rng) * r, u(rng) * r);
+    if (i % 2) p *= s.bounding_radius() / p.norm() * (0.5 + 0.5 * std::abs(u(rng)));
+    Vector3d g, g2;
+    double d = s.sdf(p, g), d2 = 7;
+    bool in_box = (p.array() >= lo.array()).all() && (p.array() <= hi.array()).all();
+    if (d < 0) {
+      ++inside;
+      EXPECT_TRUE(in_box) << s.name() << " at " << p.transpose() << ": sdf " << d << " outside the inside box";
+    }
+    if (!in_box) continue;
+    if (!s.sdf_if_inside(p, d2, g2)) {
+      ++skipped;
+      EXPECT_GE(d, 0) << s.name() << " skipped a point with sdf < 0 at " << p.transpose();
+      continue;
+    }
+    EXPECT_EQ(d2, d);
+    EXPECT_EQ(g2, g);
+  }
+  EXPECT_GT(inside, n / 100) << s.name();  // the test points do reach inside
+  (void)skipped;
+}
+
+TEST(Shapes, InsideBoxAndFastPathNeverSkipAPenetratingPoint) {
+  expect_exact_culling(SphereShape(0.03), true);
+  expect_exact_culling(BoxShape(Vector3d(0.06, 0.02, 0.04)), true);
+  expect_exact_culling(CylinderShape(0.03, 0.1), true);
+  Eigen::Matrix3d R = Eigen::AngleAxisd(0.7, Vector3d(1, 2, 3).normalized()).toRotationMatrix();
+  expect_exact_culling(TransformedShape(std::make_shared<BoxShape>(Vector3d(0.06, 0.02, 0.04)), R, Vector3d(0.01, -0.02, 0.03)), true);
+  Vector3d lo, hi;
+  BoxShape(Vector3d(0.06, 0.02, 0.04)).inside_box(lo, hi);
+  EXPECT_EQ(hi, Vector3d(0.03, 0.01, 0.02));
+  EXPECT_EQ(lo, -hi);
+}
+
+TEST(Shapes, GridFastPathSkipsOnlyCellsWithoutNegativeNodes) {
+  object::ObjectBuildOptions opt;
+  opt.sdf.resolution = 40;
+  opt.samples = 500;
+  opt.check_points = 200;
+  Eigen::Matrix3d R = Eigen::AngleAxisd(0.5, Vector3d(1, 1, 0).normalized()).toRotationMatrix();
+  object::TriMesh mesh = object::make_box(Vector3d(0.06, 0.03, 0.02));
+  for (auto& v : mesh.vertices) v = R * v;
+  auto model = std::make_shared<object::ObjectModel>(object::build_object_model("tilted", mesh, opt));
+  GridShape grid(model);
+  expect_exact_culling(grid, true, 40000);
+  // The inside box is about the mesh's bounding box, at most a voxel larger on each side.
+  Vector3d lo, hi, mlo = Vector3d::Constant(INFINITY), mhi = -mlo;
+  for (auto& v : mesh.vertices) mlo = mlo.cwiseMin(v), mhi = mhi.cwiseMax(v);
+  grid.inside_box(lo, hi);
+  const double h = model->sdf.voxel();
+  EXPECT_LE((lo - mlo).cwiseAbs().maxCoeff(), 2 * h);
+  EXPECT_LE((hi - mhi).cwiseAbs().maxCoeff(), 2 * h);
+  // Far outside and deep inside.
+  Vector3d g;
+  double d = 0;
+  EXPECT_FALSE(grid.sdf_if_inside(Vector3d(0.2, 0, 0) + mhi, d, g));
+  EXPECT_TRUE(grid.sdf_if_inside(Vector3d::Zero(), d, g));
+  EXPECT_LT(d, 0);
 }
 
 }  // namespace

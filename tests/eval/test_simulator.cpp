@@ -118,6 +118,40 @@ TEST_F(CubeGrasp, FreeObjectFollowsTheDisturbanceSchedule) {
   EXPECT_LE((r.final_rotation - Eigen::Matrix3d::Identity()).norm(), 1e-6);
 }
 
+TEST_F(CubeGrasp, BallisticEndMatchesTheIntegratedFreeFlight) {
+  // Hand 5 cm back: the fingers flick the cube, which then spins away under the pushes. The closed-form end
+  // (COM parabola + RK4 torque-free rotation) must agree with CPodes integrating the same flight to the end.
+  // At accuracy 1e-3 the flick itself is chaotic and CPodes' free flight drifts (it rotates by ~0.3 wrongly
+  // over 6 s), so the exact comparison runs at accuracy 1e-6, where both paths see the same flick.
+  auto g = cube_grasp();
+  g.T_w.t -= g.T_w.R.col(1) * 0.05;
+  SimOptions on, off;
+  on.accuracy = off.accuracy = 1e-6;
+  off.ballistic_exit = false;
+  GraspSimulator fast(hand.model, hand.functional, cube, on), full(hand.model, hand.functional, cube, off);
+  auto a = fast.simulate(g.T_w, g.q), b = full.simulate(g.T_w, g.q);
+  EXPECT_EQ(a.failure, "displaced");
+  EXPECT_EQ(b.failure, "displaced");
+  EXPECT_GT(a.ballistic_from, 0.0);
+  EXPECT_LT(a.ballistic_from, 7.0);
+  EXPECT_TRUE(std::isnan(b.ballistic_from));
+  EXPECT_NEAR(a.simulated_seconds, 7.0, 1e-9);
+  EXPECT_LE((a.final_position - b.final_position).norm(), 3e-3);
+  EXPECT_NEAR(a.displacement, b.displacement, 3e-3);
+  EXPECT_LE((a.final_rotation - b.final_rotation).norm(), 5e-3);
+  EXPECT_LE((a.final_rotation * a.final_rotation.transpose() - Eigen::Matrix3d::Identity()).norm(), 1e-9);
+  EXPECT_EQ(a.contacts_after_closing, b.contacts_after_closing);
+  EXPECT_EQ(a.contacts_final, 0);
+  // At the protocol accuracy: the same outcome, and a held grasp never goes ballistic.
+  GraspSimulator proto(hand.model, hand.functional, cube);
+  auto c = proto.simulate(g.T_w, g.q);
+  EXPECT_EQ(c.failure, "displaced");
+  EXPECT_TRUE(std::isfinite(c.ballistic_from));
+  auto held = proto.simulate(cube_grasp().T_w, cube_grasp().q);
+  EXPECT_TRUE(held.success) << held.failure;
+  EXPECT_TRUE(std::isnan(held.ballistic_from));
+}
+
 TEST(Simulator, OnlyOneFingerTouchingFails) {
   ParametricHandSpec spec;
   spec.fingers = 1;

@@ -1,0 +1,71 @@
+#include "stages/simulate.hpp"
+
+#include <map>
+
+#include "datasets/hand/hand_registry.hpp"
+#include "datasets/object/object_cache.hpp"
+#include "pipeline/core/error.hpp"
+#include "models/object/mesh.hpp"
+#include "pipeline/core/io.hpp"
+
+namespace funco {
+
+namespace fs = std::filesystem;
+
+bool is_analytic_object(const std::string& object) { return object.rfind("shape+", 0) == 0; }
+
+object::ObjectModel object_model(const fs::path& cache_root, const fs::path& data_dir, const std::string& object) {
+  if (!is_analytic_object(object)) return object::load_object(cache_root, data_dir, object);
+  // The sizes of eval::make_demo_shape.
+  const std::string kind = object.substr(6);
+  if (kind == "box") return object::build_object_model(object, object::make_box(Eigen::Vector3d::Constant(0.06)));
+  if (kind == "sphere") return object::build_object_model(object, object::make_sphere(0.03));
+  if (kind == "cylinder") return object::build_object_model(object, object::make_cylinder(0.03, 0.10));
+  throw InputError("unknown shape '" + kind + "' (known: box, sphere, cylinder)");
+}
+
+std::shared_ptr<const eval::ContactShape> object_shape(const fs::path& cache_root, const fs::path& data_dir,
+                                                       const std::string& object) {
+  if (is_analytic_object(object)) return eval::make_demo_shape(object.substr(6));
+  return std::make_shared<eval::GridShape>(
+      std::make_shared<const object::ObjectModel>(object::load_object(cache_root, data_dir, object)));
+}
+
+nlohmann::json hand_key(const fs::path& data_dir, const std::string& hand) {
+  if (hand == "parametric") return "parametric";
+  fs::path ann = annotation_path(hand);
+  return {hex64(hash_file(ann)), hex64(hash_file(resolve_urdf(data_dir, load_annotation(ann).urdf, ann.string())))};
+}
+
+nlohmann::json object_key(const fs::path& data_dir, const std::string& object) {
+  if (is_analytic_object(object)) return object;
+  return object::object_cache_key(object::find_object(data_dir, object).mesh_path, {});
+}
+
+std::vector<eval::SimResult> simulate_records(const fs::path& cache_root, const fs::path& data_dir,
+                                              const std::vector<grasps::GraspRecord>& records, const std::string& where,
+                                              const eval::SimOptions& opt, int jobs) {
+  std::map<std::pair<std::string, std::string>, std::vector<size_t>> groups;  // (hand, object) -> records
+  for (size_t i = 0; i < records.size(); ++i) groups[{records[i].hand, records[i].object}].push_back(i);
+  std::vector<eval::SimResult> results(records.size());
+  std::map<std::string, LoadedHand> hands;
+  for (auto& [ho, idx] : groups) {
+    const auto& [hand, object] = ho;
+    if (!hands.count(hand)) hands.emplace(hand, load_hand(data_dir, hand));
+    const LoadedHand& h = hands.at(hand);
+    eval::GraspSimulator sim(h.model, h.functional, object_shape(cache_root, data_dir, object), opt);
+    std::vector<eval::GraspInput> in;
+    for (size_t i : idx) {
+      if (records[i].q.size() != h.model.dof())
+        fail_input(where, "record " + std::to_string(i + 1) + ": hand '" + hand + "' has " +
+                              std::to_string(h.model.dof()) + " joints, the record gives " +
+                              std::to_string(records[i].q.size()));
+      in.push_back({Pose::from(records[i].T_w), records[i].q});
+    }
+    auto r = eval::evaluate_grasps(sim, in, jobs, hand + "/" + object);
+    for (size_t k = 0; k < idx.size(); ++k) results[idx[k]] = r[k];
+  }
+  return results;
+}
+
+}  // namespace funco

@@ -1,0 +1,35 @@
+#pragma once
+// Simulating grasp records with the D(R,O) protocol, shared by the `eval` stage and the grasp-set filter:
+// records are grouped per hand x object (one GraspSimulator each) and run on all cores.
+#include <filesystem>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "datasets/grasps/record.hpp"
+#include "eval/contact_shape.hpp"
+#include "models/object/object_model.hpp"
+#include "eval/simulator.hpp"
+
+namespace funco {
+
+// Objects named "shape+box|sphere|cylinder" are the analytic demo shapes; others come from the objects stage.
+bool is_analytic_object(const std::string& object);
+// The object model (mesh, samples, SDF) of an objects-stage object or of an analytic shape (built, same size).
+object::ObjectModel object_model(const std::filesystem::path& cache_root, const std::filesystem::path& data_dir,
+                                 const std::string& object);
+std::shared_ptr<const eval::ContactShape> object_shape(const std::filesystem::path& cache_root,
+                                                       const std::filesystem::path& data_dir, const std::string& object);
+
+// Cache-key fragments: what a simulation of this hand / object depends on (annotation + URDF, mesh + build).
+nlohmann::json hand_key(const std::filesystem::path& data_dir, const std::string& hand);
+nlohmann::json object_key(const std::filesystem::path& data_dir, const std::string& object);
+
+// One result per record, in record order. `where` names the records' source in errors (joint count mismatch).
+std::vector<eval::SimResult> simulate_records(const std::filesystem::path& cache_root, const std::filesystem::path& data_dir,
+                                              const std::vector<grasps::GraspRecord>& records, const std::string& where,
+                                              const eval::SimOptions& opt, int jobs);
+
+}  // namespace funco
