@@ -5,7 +5,7 @@
 #include "datasets/hand/hand_registry.hpp"
 #include "datasets/object/object_cache.hpp"
 #include "pipeline/core/error.hpp"
-#include "models/object/mesh.hpp"
+#include "datasets/synth/demo_object.hpp"
 #include "pipeline/core/io.hpp"
 
 namespace funco {
@@ -16,12 +16,7 @@ bool is_analytic_object(const std::string& object) { return object.rfind("shape+
 
 object::ObjectModel object_model(const fs::path& cache_root, const fs::path& data_dir, const std::string& object) {
   if (!is_analytic_object(object)) return object::load_object(cache_root, data_dir, object);
-  // The sizes of eval::make_demo_shape.
-  const std::string kind = object.substr(6);
-  if (kind == "box") return object::build_object_model(object, object::make_box(Eigen::Vector3d::Constant(0.06)));
-  if (kind == "sphere") return object::build_object_model(object, object::make_sphere(0.03));
-  if (kind == "cylinder") return object::build_object_model(object, object::make_cylinder(0.03, 0.10));
-  throw InputError("unknown shape '" + kind + "' (known: box, sphere, cylinder)");
+  return synth::demo_object(object.substr(6));  // the sizes of eval::make_demo_shape
 }
 
 std::shared_ptr<const eval::ContactShape> object_shape(const fs::path& cache_root, const fs::path& data_dir,

@@ -1,0 +1,57 @@
+#include "datasets/synth/synthesizer.hpp"
+
+#include <map>
+#include <stdexcept>
+
+#include "pipeline/core/error.hpp"
+
+namespace funco::synth {
+
+nlohmann::json options_json(const SynthOptions& o) {
+  const EnergyWeights& w = o.weights;
+  return {{"palm_distance", {o.palm_distance_min, o.palm_distance_max}},
+          {"approach_tilt", o.approach_tilt},
+          {"abduction_spread", o.abduction_spread},
+          {"open_jitter", o.open_jitter},
+          {"max_backoff", o.max_backoff},
+          {"close_steps", o.close_steps},
+          {"touch_distance", o.touch_distance},
+          {"weights", {{"contact", w.contact}, {"palm_weight", w.palm_weight}, {"force_closure", w.force_closure},
+                       {"penetration", w.penetration}, {"self", w.self}, {"link_self", w.link_self}, {"limit", w.limit},
+                       {"self_distance", w.self_distance}, {"length_unit", w.length_unit}}},
+          {"refine_iterations", o.refine_iterations},
+          {"lm_lambda", o.lm_lambda},
+          {"max_step", {o.max_step_translation, o.max_step_rotation, o.max_step_joint}},
+          {"max_penetration", o.max_penetration},
+          {"start_penetration", o.start_penetration},
+          {"sim_open_fraction", o.sim_open_fraction},
+          {"contact_distance", o.contact_distance},
+          {"min_fingers", o.min_fingers},
+          {"min_opposition", o.min_opposition},
+          {"max_palm_distance", o.max_palm_distance},
+          {"self_collision", o.self_collision},
+          {"samples", {o.sample_spacing, o.min_samples_per_link, o.max_samples_per_link, o.sample_seed}},
+          {"check", {o.check_spacing, o.check_penetration}},
+          {"max_attempts_per_grasp", o.max_attempts_per_grasp}};
+}
+
+void set_option(SynthOptions& o, const std::string& name, double v) {
+  EnergyWeights& w = o.weights;
+  const std::map<std::string, double*> real = {
+      {"palm_distance_min", &o.palm_distance_min}, {"palm_distance_max", &o.palm_distance_max},
+      {"approach_tilt", &o.approach_tilt}, {"abduction_spread", &o.abduction_spread}, {"open_jitter", &o.open_jitter},
+      {"max_backoff", &o.max_backoff}, {"touch_distance", &o.touch_distance}, {"contact", &w.contact},
+      {"palm_weight", &w.palm_weight}, {"force_closure", &w.force_closure}, {"penetration", &w.penetration},
+      {"self", &w.self}, {"link_self", &w.link_self}, {"limit", &w.limit}, {"self_distance", &w.self_distance},
+      {"lm_lambda", &o.lm_lambda}, {"max_penetration", &o.max_penetration}, {"start_penetration", &o.start_penetration},
+      {"contact_distance", &o.contact_distance}, {"min_opposition", &o.min_opposition},
+      {"max_palm_distance", &o.max_palm_distance}, {"check_penetration", &o.check_penetration}};
+  const std::map<std::string, int*> integer = {{"close_steps", &o.close_steps}, {"refine_iterations", &o.refine_iterations},
+                                               {"min_fingers", &o.min_fingers}, {"max_attempts_per_grasp", &o.max_attempts_per_grasp}};
+  if (auto it = real.find(name); it != real.end()) *it->second = v;
+  else if (auto jt = integer.find(name); jt != integer.end()) *jt->second = int(v);
+  else if (name == "self_collision") o.self_collision = v != 0;
+  else fail_input("SynthOptions", "unknown option '" + name + "'");
+}
+
+}  // namespace funco::synth

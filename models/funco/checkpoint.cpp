@@ -1,0 +1,46 @@
+#include "models/funco/checkpoint.hpp"
+
+#include "pipeline/core/error.hpp"
+
+namespace funco::model {
+
+void save_funco_checkpoint(const std::filesystem::path& path, const FuncoModel& model, const nn::VqVae& vqvae,
+                           const nn::Adam* optim, const nlohmann::json& meta) {
+  nn::Checkpoint ck;
+  nlohmann::json cfg = {{"format", "funco"},
+                        {"funco", nlohmann::json::parse(model.config().to_json())},
+                        {"vqvae", nlohmann::json::parse(vqvae.config().to_json())},
+                        {"meta", meta}};
+  ck.config = cfg.dump();
+  for (auto& [n, p] : model.named_parameters()) ck.tensors.emplace_back("model." + n, p.value().contiguous());
+  for (auto& [n, p] : vqvae.named_parameters()) ck.tensors.emplace_back("vqvae." + n, p.value().contiguous());
+  if (optim)
+    for (auto& [n, t] : optim->state()) ck.tensors.emplace_back("optim." + n, t);
+  nn::save_checkpoint(path, ck);
+}
+
+LoadedFunco load_funco_checkpoint(const std::filesystem::path& path) {
+  const std::string where = path.string();
+  LoadedFunco out;
+  out.raw = nn::load_checkpoint(path);
+  nlohmann::json j;
+  try {
+    j = nlohmann::json::parse(out.raw.config);
+  } catch (const std::exception& e) {
+    fail_input(where, std::string("checkpoint config is not JSON: ") + e.what());
+  }
+  if (!j.is_object() || j.value("format", std::string()) != "funco" || !j.contains("funco") || !j.contains("vqvae"))
+    fail_input(where, "not a FunCo model checkpoint (no funco/vqvae config)");
+  out.config = FuncoConfig::from_json(j["funco"].dump(), where);
+  out.meta = j.value("meta", nlohmann::json::object());
+  out.model = std::make_unique<FuncoModel>(out.config);
+  nn::load_model(out.raw, *out.model, where);
+  out.vqvae = std::make_unique<nn::VqVae>(nn::VqVaeConfig::from_json(j["vqvae"].dump(), where));
+  nn::Checkpoint vq;  // the embedded encoder's tensors under the names load_model expects
+  for (auto& [n, t] : out.raw.tensors)
+    if (n.rfind("vqvae.", 0) == 0) vq.tensors.emplace_back("model." + n.substr(6), t);
+  nn::load_model(vq, *out.vqvae, where + " (embedded VQ-VAE)");
+  return out;
+}
+
+}  // namespace funco::model

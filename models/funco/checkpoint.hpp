@@ -1,0 +1,30 @@
+#pragma once
+// A FunCo checkpoint holds everything generation needs: the model config, the model weights and the frozen
+// VQ-VAE (config + weights, embedded), plus optionally the Adam state and free-form training metadata
+// (epoch, loss history) for resuming. Format: training/checkpoint.hpp (version 1) with tensors "model.*",
+// "vqvae.*", "optim.*" and the config text {"funco": …, "vqvae": …, "meta": …}.
+#include <filesystem>
+#include <memory>
+
+#include <nlohmann/json.hpp>
+
+#include "models/funco/model.hpp"
+#include "models/nn/vqvae.hpp"
+#include "training/checkpoint.hpp"
+
+namespace funco::model {
+
+void save_funco_checkpoint(const std::filesystem::path& path, const FuncoModel& model, const nn::VqVae& vqvae,
+                           const nn::Adam* optim = nullptr, const nlohmann::json& meta = nlohmann::json::object());
+
+struct LoadedFunco {
+  FuncoConfig config;
+  std::unique_ptr<FuncoModel> model;
+  std::unique_ptr<nn::VqVae> vqvae;
+  nlohmann::json meta;
+  nn::Checkpoint raw;  // for load_optimizer
+};
+// InputError / CorruptCache naming the file on any problem (missing, truncated, not a FunCo checkpoint, shapes).
+LoadedFunco load_funco_checkpoint(const std::filesystem::path& path);
+
+}  // namespace funco::model

@@ -1,0 +1,119 @@
+#include "models/funco/config.hpp"
+
+#include <algorithm>
+#include <stdexcept>
+
+#include <nlohmann/json.hpp>
+
+#include "pipeline/core/error.hpp"
+#include "pipeline/core/io.hpp"
+
+namespace funco::model {
+
+// cpu: the struct defaults (D 96, Dr 32, 4 units) with a batch and learning rate for a short two-core budget.
+FuncoConfig cpu_config() {
+  FuncoConfig c;
+  c.batch = 8, c.lr = 1e-3f, c.lr_step = 10, c.epochs = 40;
+  return c;
+}
+
+FuncoConfig paper_config() {
+  FuncoConfig c;
+  c.name = "paper";
+  c.node_dim = 256, c.rel_dim = 64, c.units = 6, c.heads = 8, c.ffn_mult = 4;
+  c.pointnet = {64, 128, 256};
+  c.mp_layers = 3;
+  c.batch = 48;
+  return c;
+}
+
+FuncoConfig tiny_config() {
+  FuncoConfig c;
+  c.name = "tiny";
+  c.node_dim = 16, c.rel_dim = 8, c.units = 2, c.heads = 2, c.ffn_mult = 2;
+  c.pointnet = {16, 16};
+  c.mp_layers = 1;
+  c.batch = 2, c.timesteps_per_grasp = 2, c.surface_points = 8;
+  c.lr = 1e-3f;
+  return c;
+}
+
+bool is_preset(const std::string& n) { return n == "paper" || n == "cpu" || n == "tiny"; }
+
+static FuncoConfig preset(const std::string& n) {
+  if (n == "paper") return paper_config();
+  if (n == "tiny") return tiny_config();
+  return cpu_config();
+}
+
+void FuncoConfig::validate() const {
+  auto need = [](bool ok, const char* what) {
+    if (!ok) throw std::invalid_argument(std::string("model config: ") + what);
+  };
+  need(slots == 25, "slots must be 25 (the annotation schema)");
+  need(node_dim > 0 && heads > 0 && node_dim % heads == 0, "node_dim must be a positive multiple of heads");
+  need(rel_dim > 0 && units > 0 && ffn_mult > 0 && mp_layers >= 0, "rel_dim, units, ffn_mult must be positive");
+  need(!pointnet.empty(), "pointnet needs at least one layer");
+  for (auto w : pointnet) need(w > 0, "pointnet widths must be positive");
+  need(object_dim > 0, "object_dim must be positive");
+  need(max_hops >= 1 && length_unit > 0, "max_hops and length_unit must be positive");
+  need(T >= 2 && beta_start > 0 && beta_end >= beta_start && beta_end < 1, "need T >= 2 and 0 < beta_start <= beta_end < 1");
+  need(ddim_steps >= 1 && ddim_steps <= T, "ddim_steps must be in [1, T]");
+  need(ddim_eta >= 0 && noise_scale >= 0, "ddim_eta and noise_scale must be >= 0");
+  need(lambda_p >= 0 && lambda_c >= 0 && contact_threshold > 0, "loss weights must be >= 0");
+  need(lr > 0 && lr_step > 0 && lr_gamma > 0 && epochs >= 0, "lr, lr_step, lr_gamma must be positive");
+  need(batch > 0 && timesteps_per_grasp > 0 && surface_points > 0 && clip >= 0, "batch, timesteps_per_grasp, surface_points must be positive");
+}
+
+std::string FuncoConfig::to_json() const {
+  nlohmann::json j = {{"model", "funco"},        {"name", name},           {"slots", slots},
+                      {"node_dim", node_dim},    {"rel_dim", rel_dim},     {"units", units},
+                      {"heads", heads},          {"ffn_mult", ffn_mult},   {"pointnet", pointnet},
+                      {"mp_layers", mp_layers},  {"max_hops", max_hops},   {"length_unit", length_unit}, {"object_dim", object_dim},
+                      {"T", T},                  {"beta_start", beta_start}, {"beta_end", beta_end},
+                      {"ddim_steps", ddim_steps}, {"ddim_eta", ddim_eta},  {"noise_scale", noise_scale},
+                      {"lambda_p", lambda_p},    {"lambda_c", lambda_c},   {"contact_threshold", contact_threshold},
+                      {"lr", lr},                {"lr_step", lr_step},     {"lr_gamma", lr_gamma},
+                      {"epochs", epochs},        {"batch", batch},         {"timesteps_per_grasp", timesteps_per_grasp},
+                      {"clip", clip},            {"surface_points", surface_points}, {"seed", seed}};
+  return j.dump(2);
+}
+
+FuncoConfig FuncoConfig::from_json(const std::string& text, const std::string& where) {
+  FuncoConfig c;
+  try {
+    nlohmann::json j = nlohmann::json::parse(text);
+    if (!j.is_object()) fail_input(where, "model config must be a JSON object");
+    if (j.contains("model") && j["model"] != "funco") fail_input(where, "not a FunCo model config (model != \"funco\")");
+    c = preset(j.value("name", std::string("cpu")));
+    for (auto& [k, v] : j.items()) {
+      static const char* known[] = {"model", "name", "slots", "node_dim", "rel_dim", "units", "heads", "ffn_mult",
+                                    "pointnet", "mp_layers", "max_hops", "length_unit", "object_dim", "T", "beta_start", "beta_end",
+                                    "ddim_steps", "ddim_eta", "noise_scale", "lambda_p", "lambda_c",
+                                    "contact_threshold", "lr", "lr_step", "lr_gamma", "epochs", "batch",
+                                    "timesteps_per_grasp", "clip", "surface_points", "seed"};
+      if (std::find(std::begin(known), std::end(known), k) == std::end(known)) fail_input(where, "unknown config key '" + k + "'");
+    }
+#define FUNCO_GET(field) c.field = j.value(#field, c.field)
+    FUNCO_GET(name); FUNCO_GET(slots); FUNCO_GET(node_dim); FUNCO_GET(rel_dim); FUNCO_GET(units); FUNCO_GET(heads);
+    FUNCO_GET(ffn_mult); FUNCO_GET(pointnet); FUNCO_GET(mp_layers); FUNCO_GET(max_hops); FUNCO_GET(length_unit); FUNCO_GET(object_dim);
+    FUNCO_GET(T); FUNCO_GET(beta_start); FUNCO_GET(beta_end); FUNCO_GET(ddim_steps); FUNCO_GET(ddim_eta);
+    FUNCO_GET(noise_scale); FUNCO_GET(lambda_p); FUNCO_GET(lambda_c); FUNCO_GET(contact_threshold); FUNCO_GET(lr);
+    FUNCO_GET(lr_step); FUNCO_GET(lr_gamma); FUNCO_GET(epochs); FUNCO_GET(batch); FUNCO_GET(timesteps_per_grasp);
+    FUNCO_GET(clip); FUNCO_GET(surface_points); FUNCO_GET(seed);
+#undef FUNCO_GET
+    c.validate();
+  } catch (const InputError&) {
+    throw;
+  } catch (const std::exception& e) {
+    fail_input(where, std::string("bad model config: ") + e.what());
+  }
+  return c;
+}
+
+FuncoConfig FuncoConfig::resolve(const std::string& s) {
+  if (is_preset(s)) return preset(s);
+  return from_json(read_file(s), s);
+}
+
+}  // namespace funco::model

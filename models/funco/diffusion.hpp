@@ -1,0 +1,59 @@
+#pragma once
+// Diffusion on the grasp state (DESIGN §10): linear β schedule over T steps, the training loss
+// L = L_d + E[ᾱ_t² (λ_p L_p + λ_c L_c)] and the stochastic DDIM sampler.
+#include <array>
+#include <vector>
+
+#include "models/funco/model.hpp"
+#include "models/hand/targets.hpp"
+#include "models/nn/ops_sdf.hpp"
+
+namespace funco::model {
+
+struct Schedule {
+  explicit Schedule(const FuncoConfig& cfg);
+  std::vector<double> beta, alpha_bar;  // index t = 0 … T−1
+  int64_t T() const { return int64_t(beta.size()); }
+};
+
+// One object as the model and the losses see it.
+struct ObjectInput {
+  Tensor conditioning;  // [M, object_dim] O
+  Tensor centres;       // [M, 3] patch centres in the object frame (m)
+  float scale = 1;      // object scale (m)
+  nn::SdfView sdf;      // signed distance grid (object frame, m)
+};
+
+// One training row: a grasp's x0 against reference k, at timestep t.
+struct LossRow {
+  int hand = 0, object = 0, reference = 0;
+  int64_t t = 0;
+  std::array<float, kSlots * kStateDim> x0{};
+};
+
+struct LossTerms {
+  Var total;
+  Var wrist_t, wrist_r, other_t, other_r;  // the four L_d blocks
+  Var penetration, contact;                // mean over rows of ᾱ_t²·L_p and ᾱ_t²·L_c (before λ); undefined when λ = 0
+};
+
+RowSpec row_spec(const LossRow& r, const ObjectInput& o);
+
+// eps: [B, S, 6] standard normal noise (masked to valid channels inside).
+LossTerms diffusion_loss(const FuncoModel& model, const Schedule& sched, const std::vector<const HandInput*>& hands,
+                         const std::vector<const ObjectInput*>& objects, const std::vector<LossRow>& rows,
+                         const Tensor& eps);
+
+// Which valid slots of x0 (per row) are contact parts: some region point within cfg.contact_threshold of the
+// surface. [B, S] of 0/1.
+Tensor contact_parts(const FuncoModel& model, const std::vector<const HandInput*>& hands,
+                     const std::vector<const ObjectInput*>& objects, const std::vector<LossRow>& rows);
+
+// Descending DDIM timesteps: (i + 1)·T/steps − 1 for i = steps−1 … 0 (starts at T − 1).
+std::vector<int64_t> ddim_timesteps(int64_t T, int64_t steps);
+
+// Stochastic DDIM from x_T ~ N(0, I) on valid channels; returns x0 [B, S, 6]. σ_t = η·sqrt((1−ᾱ')/(1−ᾱ))·
+// sqrt(1−ᾱ/ᾱ'); x' = sqrt(ᾱ')·x̂0 + sqrt(1−ᾱ'−σ²)·ε̂ + noise_scale·σ·z.
+Tensor ddim_sample(const FuncoModel& model, const Schedule& sched, const Conditioning& cond, nn::Rng& rng);
+
+}  // namespace funco::model

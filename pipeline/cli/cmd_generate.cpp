@@ -1,0 +1,191 @@
+// `funco generate`: grasps for any annotated hand on an object (cache) or a point-cloud file from a trained
+// checkpoint; and `funco bench generate`: per-grasp latency (encode + 20 DDIM steps + IK), batch throughput,
+// FLOPs per grasp and training throughput against this machine's GEMM peak measured in the same run.
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <sstream>
+
+#include <Eigen/Core>
+
+#include "datasets/hand/hand_registry.hpp"
+#include "models/funco/diffusion.hpp"
+#include "models/funco/generator.hpp"
+#include "models/funco/object_input.hpp"
+#include "models/nn/kernels.hpp"
+#include "pipeline/cli/command.hpp"
+#include "pipeline/core/error.hpp"
+#include "stages/generate.hpp"
+#include "training/optim.hpp"
+
+namespace funco::cli {
+namespace {
+
+Registrar gen_cmd("generate", "generate grasps: --hand H --object O|--cloud FILE --n N [--ckpt FILE] --out grasps.csv",
+                  [](CLI::App& sub, Globals& g) {
+  static GenerateOptions o;
+  static std::string cloud, ckpt, out;
+  sub.add_option("--hand", o.hand, "hand (registered name, 'parametric' or an annotation YAML); any annotated hand")->required();
+  sub.add_option("--object", o.object, "object of the cache (dataset+name)");
+  sub.add_option("--cloud", cloud, "object point cloud file (x y z per line, object frame, m)");
+  sub.add_option("--name", o.name, "object id written to the records (default: the object / cloud+STEM)");
+  sub.add_option("--n", o.n, "number of grasps (one batch through the denoiser)");
+  sub.add_option("--ckpt", ckpt, "trained checkpoint (funco train ... --out DIR → DIR/last.ckpt; default: the committed one)");
+  sub.add_option("--out", out, "grasp file to write (.csv, .jsonl, .fgs)");
+  sub.add_option("--seed", o.seed, "sampling seed");
+  sub.callback([&g] {
+    o.cloud = cloud, o.ckpt = ckpt.empty() ? default_model_checkpoint() : std::filesystem::path(ckpt), o.out = out, o.jobs = g.jobs;
+    GenerateResult r = run_generate_stage(g.cache_dir(), g.optional_data_dir(), o);
+    nlohmann::json j = r.to_json();
+    j["hand"] = o.hand;
+    j["out"] = out;
+    std::ostringstream text;
+    char buf[256];
+    const double n = double(r.grasps.size());
+    std::snprintf(buf, sizeof buf, "%zu grasps for %s%s%s\nper grasp: encode %.4f s, diffusion %.4f s, IK %.5f s (total %.4f s)\n",
+                  r.grasps.size(), o.hand.c_str(), out.empty() ? "" : " -> ", out.c_str(), r.timing.encode / n,
+                  r.timing.diffusion / n, r.timing.ik / n, (r.timing.encode + r.timing.diffusion + r.timing.ik) / n);
+    text << buf;
+    std::snprintf(buf, sizeof buf, "IK fit of the generated part positions: mean %.2f mm, max %.2f mm\n",
+                  1e3 * j["ik_rms_mean_m"].get<double>(), 1e3 * j["ik_rms_max_m"].get<double>());
+    text << buf;
+    emit(g, j, text.str());
+  });
+});
+
+// ---------------------------------------------------------------- bench
+
+using RowMat = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+
+template <class F>
+double best_seconds(F&& f, int reps) {
+  double best = 1e30;
+  for (int r = 0; r < reps; ++r) {
+    auto t0 = std::chrono::steady_clock::now();
+    f();
+    best = std::min(best, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+  }
+  return best;
+}
+
+// Eigen's GEMM on all engine threads, best of square sizes: the machine's float32 peak for the ratios.
+double gemm_peak() {
+  double best = 0;
+  for (int n : {256, 512}) {
+    RowMat a = RowMat::Random(n, n), b = RowMat::Random(n, n), c(n, n);
+    Eigen::setNbThreads(nn::num_threads());
+    double s = best_seconds([&] { c.noalias() = a * b; }, 10);
+    Eigen::setNbThreads(0);
+    best = std::max(best, 2.0 * n * n * n / s / 1e9);
+  }
+  return best;
+}
+
+// Sphere cloud (radius 5 cm, Fibonacci points) as a stand-in object: timing does not depend on the shape.
+nn::Tensor sphere_cloud(int64_t n, float r) {
+  nn::Tensor t({n, 3});
+  for (int64_t i = 0; i < n; ++i) {
+    double z = 1 - 2 * (i + 0.5) / double(n), rho = std::sqrt(1 - z * z), phi = 2.399963 * double(i);
+    t.data()[i * 3] = float(r * rho * std::cos(phi)), t.data()[i * 3 + 1] = float(r * rho * std::sin(phi));
+    t.data()[i * 3 + 2] = float(r * z);
+  }
+  return t;
+}
+
+std::vector<BenchResult> bench_generate(const Globals& g) {
+  nn::set_num_threads(g.jobs);
+  std::vector<BenchResult> out;
+  const double peak = gemm_peak();
+  std::fprintf(stderr, "bench generate: GEMM peak %.1f GFLOP/s on %d thread(s)\n", peak, nn::num_threads());
+  out.push_back({"gemm_peak_reference", peak, "GFLOP/s", std::nullopt, std::nullopt});
+  fs::path data = g.optional_data_dir();
+  const std::string hand_name = data.empty() ? "parametric" : "allegro";
+  LoadedHand hand = load_hand(data, hand_name);
+  HandTensors tensors = make_hand_tensors(hand.model, hand.functional);
+  nn::VqVae vq(nn::VqVaeConfig{});
+  nn::Tensor cloud = sphere_cloud(vq.config().num_points, 0.05f);
+  const double target = 0.16;  // s per grasp, the paper's figure (batch 1, after warm-up)
+  for (const char* cname : {"cpu", "paper"}) {
+    model::FuncoConfig cfg = model::FuncoConfig::resolve(cname);
+    model::FuncoModel net(cfg);
+    model::Generator gen(net, vq, hand.model, hand.functional, tensors);
+    gen.generate(cloud, 0.05, "bench+sphere", 1, 1);  // warm-up (buffer pool, caches)
+    model::GenerateTiming best{1e30, 1e30, 1e30};
+    double best_total = 1e30;
+    uint64_t flops = 0;
+    for (int r = 0; r < 5; ++r) {
+      nn::reset_flop_count();
+      model::Generated o = gen.generate(cloud, 0.05, "bench+sphere", 1, uint64_t(r + 2));
+      flops = nn::flop_count();
+      double tot = o.timing.encode + o.timing.diffusion + o.timing.ik;
+      if (tot < best_total) best_total = tot, best = o.timing;
+    }
+    std::string p = std::string(cname) + "_";
+    out.push_back({p + "batch1_seconds_per_grasp", best_total, "s", target, best_total / target});
+    out.push_back({p + "batch1_encode_seconds", best.encode, "s", best_total, best.encode / best_total});
+    out.push_back({p + "batch1_diffusion_seconds", best.diffusion, "s", best_total, best.diffusion / best_total});
+    out.push_back({p + "batch1_ik_seconds", best.ik, "s", best_total, best.ik / best_total});
+    out.push_back({p + "gflop_per_grasp", double(flops) / 1e9, "GFLOP", std::nullopt, std::nullopt});
+    const double rate1 = double(flops) / 1e9 / (best.encode + best.diffusion);
+    out.push_back({p + "batch1_gflops", rate1, "GFLOP/s", peak, rate1 / peak});
+    // Batch 100 through the denoiser.
+    nn::reset_flop_count();
+    auto t0 = std::chrono::steady_clock::now();
+    model::Generated o = gen.generate(cloud, 0.05, "bench+sphere", 100, 7);
+    double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    const double rate100 = double(nn::flop_count()) / 1e9 / (o.timing.encode + o.timing.diffusion);
+    out.push_back({p + "batch100_grasps_per_second", 100.0 / s, "grasp/s", 1.0 / best_total, (100.0 / s) * best_total});
+    out.push_back({p + "batch100_gflops", rate100, "GFLOP/s", peak, rate100 / peak});
+    std::fprintf(stderr, "  %s: %lld parameters, batch 1 %.4f s/grasp (encode %.4f, diffusion %.4f, IK %.5f), %.2f GFLOP; batch 100 %.1f grasp/s\n",
+                 cname, (long long)net.num_parameters(), best_total, best.encode, best.diffusion, best.ik, double(flops) / 1e9,
+                 100.0 / s);
+    // Training throughput: one Adam step on batch × timesteps rows (the config's timesteps, 8 grasps).
+    {
+      model::HandInput hi = model::make_hand_input(tensors, cfg);
+      std::vector<float> sdf(size_t(41 * 41 * 41));
+      for (int k = 0; k < 41; ++k)
+        for (int j = 0; j < 41; ++j)
+          for (int i = 0; i < 41; ++i) {
+            double x = -0.1 + 0.005 * i, y = -0.1 + 0.005 * j, z = -0.1 + 0.005 * k;
+            sdf[size_t(i + 41 * (j + 41 * k))] = float(std::sqrt(x * x + y * y + z * z) - 0.05);
+          }
+      model::ObjectInput obj = model::make_object_input(vq, cloud, 0.05);
+      obj.sdf = {sdf.data(), {41, 41, 41}, {-0.1f, -0.1f, -0.1f}, 0.005f};
+      model::Schedule sched(cfg);
+      nn::Rng rng(3);
+      std::vector<model::LossRow> rows;
+      const int64_t grasps = 8;
+      for (int64_t i = 0; i < grasps * cfg.timesteps_per_grasp; ++i) {
+        model::LossRow r;
+        r.reference = int(rng.randint(hi.references));
+        r.t = rng.randint(cfg.T);
+        for (int s2 = 0; s2 < kSlots; ++s2)
+          for (int c = 0; c < 6; ++c) r.x0[size_t(s2 * 6 + c)] = 0.1f * rng.normal() * hi.valid.data()[s2];
+        r.x0[0] = 1.2f;  // wrist outside the object
+        rows.push_back(r);
+      }
+      nn::Tensor eps = nn::Tensor::randn({int64_t(rows.size()), kSlots, 6}, rng);
+      nn::Adam adam(net.named_parameters(), {.lr = 1e-4f});
+      auto step = [&] {
+        adam.zero_grad();
+        model::LossTerms L = model::diffusion_loss(net, sched, {&hi}, {&obj}, rows, eps);
+        L.total.backward();
+        adam.step();
+      };
+      step();
+      nn::reset_flop_count();
+      double st = best_seconds(step, 3);
+      const double fl = double(nn::flop_count()) / 3 / 1e9;
+      out.push_back({p + "train_grasp_timesteps_per_second", double(rows.size()) / st, "rows/s", std::nullopt, std::nullopt});
+      out.push_back({p + "train_gflops", fl / st, "GFLOP/s", peak, fl / st / peak});
+      std::fprintf(stderr, "  %s training: %.0f grasp-timesteps/s (%.1f GFLOP/s)\n", cname, double(rows.size()) / st, fl / st);
+    }
+  }
+  return out;
+}
+
+BenchRegistrar breg("generate", bench_generate);
+
+}  // namespace
+}  // namespace funco::cli

@@ -1,0 +1,121 @@
+// `funco grasps`: the training grasp set (DESIGN §8).
+//   --build: synthesise + filter per hand x object (resumable stage), --out writes the assembled set (.fgs with a
+//            manifest: generator version, seeds, per-pair candidate and survivor counts);
+//   --filter FILE --out F: filter any grasp file (e.g. a D(R,O) cmap_dataset.pt) with the simulator;
+//   --stats [--file F]: per hand, split and object counts and diversity (default: the committed set).
+#include <cstdio>
+#include <sstream>
+
+#include "datasets/grasps/text_io.hpp"
+#include "pipeline/cli/command.hpp"
+#include "datasets/hand/hand_registry.hpp"
+#include "pipeline/core/error.hpp"
+#include "stages/grasps.hpp"
+
+namespace funco::cli {
+namespace {
+
+std::string stats_text(const nlohmann::json& s) {
+  std::ostringstream t;
+  t << s["total"] << " grasps\n";
+  for (auto& [hand, h] : s["hands"].items()) {
+    t << "  " << hand << ": " << h["grasps"] << " grasps on " << h["objects"] << " objects (min " << h["min_per_object"]
+      << " per object), splits " << h["per_split"].dump() << ", diversity " << h["diversity"].dump() << "\n";
+  }
+  return t.str();
+}
+
+Registrar grasps_cmd("grasps", "training grasp set: synthesise + filter (--build), --filter a file, --stats", [](CLI::App& sub, Globals& g) {
+  static GraspsStageOptions opt;
+  static bool build = false, stats = false;
+  static int candidates = 0;
+  static std::string file, filter_file, out;
+  static std::vector<std::string> hand_targets;
+  sub.add_flag("--build", build, "synthesise and filter grasps per hand x object (resumes where it stopped)");
+  sub.add_flag("--stats", stats, "counts per hand, split and object, and diversity");
+  sub.add_option("--candidates", candidates, "write N unfiltered candidates per hand x object to --out (the synthesiser baseline)");
+  sub.add_option("--file", file, "grasp file for --stats (default: the committed set)");
+  sub.add_option("--filter", filter_file, "grasp file to filter with the simulator (.csv/.jsonl/.fgs/.pt)");
+  sub.add_option("--out", out, "output grasp file (.fgs/.csv/.jsonl)");
+  sub.add_option("--hands", opt.hands, "hands (default: allegro barrett shadowhand)")->delimiter(',');
+  sub.add_option("--objects", opt.objects, "objects (default: every present object of --split)")->delimiter(',');
+  sub.add_option("--split", opt.split, "object split for the default objects")->check(CLI::IsMember({"train", "validate"}));
+  sub.add_option("--target", opt.target, "filtered grasps per hand x object");
+  sub.add_option("--hand-target", hand_targets, "per-hand target, HAND=N (repeatable)");
+  sub.add_option("--round", opt.round, "candidates per round (the unit of resumption)");
+  sub.add_option("--max-candidates", opt.max_candidates, "candidates per hand x object at most");
+  sub.add_option("--seed", opt.seed, "generation seed");
+  sub.add_flag("--cached", opt.cached_only, "with --build: assemble what the cache holds, synthesise nothing");
+  sub.callback([&g] {
+    if (int(build) + int(stats) + int(!filter_file.empty()) + int(candidates > 0) != 1)
+      throw InputError("grasps: give exactly one of --build, --candidates N, --filter FILE, --stats");
+    if (opt.hands.size() == 1 && opt.hands[0] == "all") opt.hands = registered_hands();
+    opt.jobs = g.jobs;
+    if (stats) {
+      std::filesystem::path f = file.empty() ? default_grasp_set() : std::filesystem::path(file);
+      auto records = grasps::read_grasps(f);
+      auto s = grasp_set_stats(g.optional_data_dir(), records);
+      s["file"] = f.string();
+      emit(g, s, f.string() + ": " + stats_text(s));
+      return;
+    }
+    if (candidates > 0) {
+      if (out.empty()) throw InputError("grasps --candidates: --out FILE is required");
+      auto records = synthesize_candidates(g.cache_dir(), g.data_dir(), opt, candidates);
+      grasps::write_grasps(out, records);
+      nlohmann::json j = grasp_set_stats(g.optional_data_dir(), records);
+      j["out"] = out;
+      emit(g, j, stats_text(j) + "-> " + out + "\n");
+      return;
+    }
+    if (!filter_file.empty()) {
+      if (out.empty()) throw InputError("grasps --filter: --out FILE is required");
+      auto records = grasps::read_grasps(filter_file);
+      auto kept = filter_grasps(g.cache_dir(), g.data_dir(), records, filter_file, g.jobs);
+      grasps::write_grasps(out, kept);
+      nlohmann::json j = {{"input", filter_file}, {"grasps", records.size()}, {"survivors", kept.size()}, {"out", out}};
+      emit(g, j, std::to_string(kept.size()) + " of " + std::to_string(records.size()) + " grasps survive the filter -> " + out + "\n");
+      return;
+    }
+    for (const auto& ht : hand_targets) {
+      auto eq = ht.find('=');
+      if (eq == std::string::npos) throw InputError("--hand-target '" + ht + "': expected HAND=N");
+      try {
+        opt.hand_target[ht.substr(0, eq)] = std::stoi(ht.substr(eq + 1));
+      } catch (const std::exception&) {
+        throw InputError("--hand-target '" + ht + "': N is not a number");
+      }
+    }
+    auto res = run_grasps_stage(g.cache_dir(), g.data_dir(), opt);
+    nlohmann::json pairs = nlohmann::json::array();
+    double synth_cpu = 0, filter_cpu = 0;
+    int candidates = 0;
+    for (auto& p : res.pairs) {
+      pairs.push_back({{"hand", p.hand}, {"object", p.object}, {"rounds", p.rounds}, {"candidates", p.candidates},
+                       {"survivors", p.survivors}, {"synth_cpu_s", p.synth_cpu}, {"filter_cpu_s", p.filter_cpu}});
+      synth_cpu += p.synth_cpu, filter_cpu += p.filter_cpu, candidates += p.candidates;
+    }
+    nlohmann::json j = grasp_set_stats(g.optional_data_dir(), res.survivors);
+    j["candidates"] = candidates;
+    j["synth_cpu_s"] = synth_cpu;
+    j["filter_cpu_s"] = filter_cpu;
+    if (!out.empty()) {
+      grasps::GraspSetManifest m;
+      m.generator = "funco grasps --build";
+      m.generator_version = "grasps stage 1, synth " + std::to_string(synth::kSynthVersion);
+      m.seeds = {opt.seed};
+      m.extra = {{"split", opt.split}, {"target", opt.target}, {"round", opt.round}, {"max_candidates", opt.max_candidates},
+                 {"synth_options", synth::options_json(opt.synth)}, {"pairs", pairs}};
+      if (std::filesystem::path(out).extension() == ".fgs") grasps::write_grasp_set(out, res.survivors, m);
+      else grasps::write_grasps(out, res.survivors);
+      j["out"] = out;
+    }
+    j["pairs"] = pairs;
+    char line[160];
+    std::snprintf(line, sizeof line, "%d candidates, synthesis %.0f CPU-s, filter %.0f CPU-s\n", candidates, synth_cpu, filter_cpu);
+    emit(g, j, stats_text(j) + line);
+  });
+});
+
+}  // namespace
+}  // namespace funco::cli

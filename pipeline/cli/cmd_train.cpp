@@ -1,0 +1,76 @@
+// `funco train`: trains the FunCo model on a grasp file (resumable run directory), or with --make-seeds writes
+// a seed grasp file (approach grasps on randomly turned objects) to train on before the synthesised set exists.
+#include <sstream>
+
+#include "datasets/grasps/text_io.hpp"
+#include "pipeline/cli/command.hpp"
+#include "pipeline/core/error.hpp"
+#include "stages/train.hpp"
+
+namespace funco::cli {
+namespace {
+
+std::vector<std::string> split_list(const std::string& s) {
+  std::vector<std::string> out;
+  std::stringstream ss(s);
+  std::string item;
+  while (std::getline(ss, item, ','))
+    if (!item.empty()) out.push_back(item);
+  return out;
+}
+
+Registrar train_cmd("train", "train the FunCo model: --config cpu|paper|tiny|FILE --grasps F --out DIR (resumes DIR/last.ckpt)",
+                    [](CLI::App& sub, Globals& g) {
+  static TrainOptions o;
+  static std::string config = "cpu", grasps, out, vqvae, seeds_out, hands, objects;
+  static int64_t epochs = -1, batch = -1, steps = 0;
+  static float lr = -1;
+  static int per_object = 20;
+  static bool simulate = false;
+  sub.add_option("--config", config, "model config: paper | cpu | tiny | path to a JSON file (configs/)");
+  sub.add_option("--grasps", grasps, "training grasp file (.csv, .jsonl, .fgs, .pt)");
+  sub.add_option("--out", out, "run directory (last.ckpt, loss.csv, loss.png); an existing last.ckpt is resumed");
+  sub.add_option("--epochs", epochs, "override the config's epoch count");
+  sub.add_option("--lr", lr, "override the config's learning rate");
+  sub.add_option("--batch", batch, "override the config's batch (grasps per step)");
+  sub.add_option("--steps-per-epoch", steps, "steps per epoch (default: train grasps / batch)");
+  sub.add_option("--vqvae", vqvae, "frozen VQ-VAE checkpoint (default: an untrained, seeded encoder)");
+  sub.add_option("--make-seeds", seeds_out, "instead of training: write seed grasps (approach grasps) to this file");
+  sub.add_option("--hands", hands, "with --make-seeds: comma-separated hands");
+  sub.add_option("--objects", objects, "with --make-seeds: comma-separated objects (dataset+name)");
+  sub.add_option("--per-object", per_object, "with --make-seeds: grasps per hand and object");
+  sub.add_flag("--simulate", simulate, "with --make-seeds: keep only grasps that pass the simulator");
+  sub.callback([&g] {
+    if (!seeds_out.empty()) {
+      SeedGraspOptions so;
+      so.hands = split_list(hands), so.objects = split_list(objects);
+      so.per_object = per_object, so.simulate = simulate, so.jobs = g.jobs;
+      if (so.hands.empty() || so.objects.empty()) throw InputError("--make-seeds: give --hands and --objects");
+      auto recs = make_seed_grasps(g.cache_dir(), g.data_dir(), so);
+      grasps::write_grasps(seeds_out, recs);
+      emit(g, {{"seed_grasps", seeds_out}, {"grasps", int64_t(recs.size())}},
+           std::to_string(recs.size()) + " seed grasps written to " + seeds_out + "\n");
+      return;
+    }
+    if (grasps.empty() || out.empty()) throw InputError("train: give --grasps FILE and --out DIR");
+    o.config = config, o.grasps = grasps, o.out = out, o.vqvae = vqvae, o.jobs = g.jobs, o.steps_per_epoch = steps;
+    if (epochs >= 0) o.epochs = epochs;
+    if (lr > 0) o.lr = lr;
+    if (batch > 0) o.batch = batch;
+    TrainResult r = run_train_stage(g.cache_dir(), g.optional_data_dir(), o);
+    std::ostringstream text;
+    text << "config " << r.config.name << " (" << r.parameters << " parameters), " << r.train_grasps << " train / "
+         << r.val_grasps << " validation grasps";
+    if (r.start_epoch > 0) text << ", resumed at epoch " << r.start_epoch;
+    text << "\n";
+    if (!r.history.empty()) {
+      const EpochLog& e = r.history.back();
+      text << "epoch " << e.epoch << ": loss " << e.loss << ", validation " << e.val_loss << "\n";
+    }
+    text << "checkpoint: " << r.checkpoint.string() << "\n";
+    emit(g, r.to_json(), text.str());
+  });
+});
+
+}  // namespace
+}  // namespace funco::cli

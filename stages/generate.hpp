@@ -1,0 +1,46 @@
+#pragma once
+// `generate` stage: a trained FunCo checkpoint + any annotated hand + an object (from the object cache or a
+// point-cloud file) → N grasps (GraspRecord, method "funco") written atomically, with a timing breakdown.
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "datasets/grasps/record.hpp"
+#include "models/funco/generator.hpp"
+#include "models/nn/tensor.hpp"
+
+namespace funco {
+
+struct GenerateOptions {
+  std::string hand;
+  std::string object;          // "dataset+name" from the object cache (or empty with cloud)
+  std::filesystem::path cloud; // point cloud file: .xyz/.txt/.csv (x y z per line, object frame, m)
+  std::string name;            // object id written to the records (default: object, or the cloud file stem)
+  int64_t n = 10;
+  std::filesystem::path ckpt;
+  std::filesystem::path out;   // grasp file (.csv, .jsonl, .fgs); empty = do not write
+  uint64_t seed = 1;
+  int jobs = 0;
+};
+
+struct GenerateResult {
+  std::vector<grasps::GraspRecord> grasps;
+  std::vector<double> ik_rms;
+  model::GenerateTiming timing;
+  int64_t cloud_points = 0;
+  double object_scale = 0;
+  nlohmann::json to_json() const;
+};
+
+// Reads an N×3 point cloud (whitespace or comma separated; '#' comments). InputError naming the file and line.
+nn::Tensor read_point_cloud(const std::filesystem::path& path);
+
+// The committed `cpu` checkpoint (models/checkpoints/funco_cpu.ckpt, reproduced by `make train`).
+std::filesystem::path default_model_checkpoint();
+
+GenerateResult run_generate_stage(const std::filesystem::path& cache_root, const std::filesystem::path& data_dir,
+                                  const GenerateOptions& opt);
+
+}  // namespace funco

@@ -1,0 +1,189 @@
+#include "stages/grasps.hpp"
+
+#include <algorithm>
+#include <cstdio>
+#include <map>
+
+#include "datasets/object/split.hpp"
+#include "eval/metrics.hpp"
+#include "datasets/hand/hand_registry.hpp"
+#include "datasets/object/object_cache.hpp"
+#include "pipeline/core/cache.hpp"
+#include "pipeline/core/error.hpp"
+#include "pipeline/core/io.hpp"
+#include "pipeline/core/progress.hpp"
+#include "stages/simulate.hpp"
+
+namespace funco {
+
+namespace fs = std::filesystem;
+static constexpr int kStageVersion = 1;
+
+fs::path default_grasp_set() { return fs::path(FUNCO_SOURCE_DIR) / "datasets" / "synthesised" / "train.fgs"; }
+
+static eval::SimOptions filter_options() {
+  eval::SimOptions o;
+  o.filter_mode = true;
+  return o;
+}
+
+std::vector<grasps::GraspRecord> filter_grasps(const fs::path& cache_root, const fs::path& data_dir,
+                                               const std::vector<grasps::GraspRecord>& records, const std::string& where,
+                                               int jobs, std::vector<eval::SimResult>* results) {
+  auto r = simulate_records(cache_root, data_dir, records, where, filter_options(), jobs);
+  std::vector<grasps::GraspRecord> kept;
+  for (size_t i = 0; i < records.size(); ++i)
+    if (r[i].success) kept.push_back(records[i]);
+  if (results) *results = std::move(r);
+  return kept;
+}
+
+namespace {
+
+struct PairState {
+  int rounds = 0, candidates = 0, attempts = 0;
+  double synth_cpu = 0, filter_cpu = 0;
+  std::vector<grasps::GraspRecord> survivors;
+};
+
+nlohmann::json state_json(const PairState& s) {
+  return {{"rounds", s.rounds}, {"candidates", s.candidates}, {"attempts", s.attempts}, {"survivors", s.survivors.size()},
+          {"synth_cpu_s", s.synth_cpu}, {"filter_cpu_s", s.filter_cpu}};
+}
+
+// The committed state of one pair, or a fresh one when the cache is stale or damaged (then it is rebuilt).
+PairState load_state(const StageCache& cache, const std::string& item, const nlohmann::json& key) {
+  PairState s;
+  if (!cache.fresh(item, key)) return s;
+  try {
+    auto j = nlohmann::json::parse(read_cache_file(cache.path(item, ".json")));
+    auto set = grasps::read_grasp_set(cache.path(item, ".fgs"));
+    s.rounds = j.at("rounds"), s.candidates = j.at("candidates"), s.attempts = j.at("attempts");
+    s.synth_cpu = j.at("synth_cpu_s"), s.filter_cpu = j.at("filter_cpu_s");
+    s.survivors = std::move(set.records);
+    if (j.at("survivors").get<size_t>() != s.survivors.size()) return PairState{};
+  } catch (const std::exception&) {
+    return PairState{};
+  }
+  return s;
+}
+
+std::vector<std::string> default_objects(const fs::path& data_dir, const std::string& split) {
+  std::vector<std::string> out;
+  for (const auto& e : object::read_split(data_dir))
+    if (e.present && e.split == split) out.push_back(e.name);
+  if (out.empty()) throw InputError(object::split_file(data_dir).string() + ": no present object in split '" + split + "'");
+  return out;
+}
+
+}  // namespace
+
+GraspsStageResult run_grasps_stage(const fs::path& cache_root, const fs::path& data_dir, const GraspsStageOptions& opt) {
+  if (opt.round < 1 || opt.max_candidates < 1 || opt.target < 0)
+    throw InputError("grasps: --round and --max-candidates must be >= 1, --target >= 0");
+  std::vector<std::string> hands = opt.hands.empty() ? std::vector<std::string>{"allegro", "barrett", "shadowhand"} : opt.hands;
+  std::vector<std::string> objects = opt.objects.empty() ? default_objects(data_dir, opt.split) : opt.objects;
+  StageCache cache(cache_root, "grasps", kStageVersion);
+  const nlohmann::json synth_key = synth::options_json(opt.synth);
+  GraspsStageResult res;
+  std::map<std::string, LoadedHand> loaded;
+  for (const auto& hand : hands) loaded.emplace(hand, load_hand(data_dir, hand));
+  // Object-major, so that an interrupted run has touched every hand.
+  for (const auto& object : objects) {
+    for (const auto& hand : hands) {
+      const int target = opt.hand_target.count(hand) ? opt.hand_target.at(hand) : opt.target;
+      const LoadedHand& h = loaded.at(hand);
+      const std::string item = hand + "." + object;
+      nlohmann::json key = {{"hand", hand_key(data_dir, hand)}, {"object", object_key(data_dir, object)},
+                            {"synth", synth_key}, {"synth_version", synth::kSynthVersion},
+                            {"simulator_version", eval::kSimulatorVersion}, {"seed", opt.seed}, {"round", opt.round}};
+      PairState s = load_state(cache, item, key);
+      PairProgress p{hand, object};
+      if (!opt.cached_only && int(s.survivors.size()) < target && s.candidates < opt.max_candidates) {
+        p.ran = true;
+        auto model = object_model(cache_root, data_dir, object);
+        synth::GraspSynthesizer synthesizer(h.model, h.functional, model, opt.synth);
+        Progress bar(hand + "/" + object + " grasps", size_t(target));
+        bar.tick(std::min<size_t>(s.survivors.size(), size_t(target)));
+        while (int(s.survivors.size()) < target && s.candidates < opt.max_candidates) {
+          const uint64_t round_seed = hash64(item + "|" + std::to_string(opt.seed) + "|" + std::to_string(s.rounds));
+          synth::SynthStats st;
+          auto cands = synthesizer.generate(opt.round, round_seed, &st);
+          s.synth_cpu += st.cpu_seconds;
+          s.attempts += st.attempts;
+          s.candidates += opt.round;  // a round counts in full, even when synthesis rejected some attempts
+          ++s.rounds;
+          std::vector<eval::SimResult> sims;
+          auto kept = cands.empty() ? cands : filter_grasps(cache_root, data_dir, cands, item, opt.jobs, &sims);
+          for (auto& r : sims) s.filter_cpu += r.cpu_seconds;
+          const size_t before = s.survivors.size();
+          s.survivors.insert(s.survivors.end(), kept.begin(), kept.end());
+          bar.tick(std::min<size_t>(s.survivors.size(), size_t(target)) - std::min<size_t>(before, size_t(target)));
+          // Commit after every round: an interruption loses at most one round.
+          grasps::GraspSetManifest m{"funco grasps", std::to_string(kStageVersion), {opt.seed}, {{"item", item}}};
+          write_grasp_set(cache.path(item, ".fgs"), s.survivors, m);
+          write_file_atomic(cache.path(item, ".json"), state_json(s).dump(1));
+          cache.commit(item, key, {cache.path(item, ".fgs"), cache.path(item, ".json")});
+        }
+        bar.finish();
+      }
+      p.rounds = s.rounds, p.candidates = s.candidates, p.survivors = int(s.survivors.size());
+      p.synth_cpu = s.synth_cpu, p.filter_cpu = s.filter_cpu;
+      res.pairs.push_back(p);
+      res.survivors.insert(res.survivors.end(), s.survivors.begin(), s.survivors.end());
+    }
+  }
+  return res;
+}
+
+std::vector<grasps::GraspRecord> synthesize_candidates(const fs::path& cache_root, const fs::path& data_dir,
+                                                       const GraspsStageOptions& opt, int n) {
+  std::vector<std::string> hands = opt.hands.empty() ? std::vector<std::string>{"allegro", "barrett", "shadowhand"} : opt.hands;
+  std::vector<std::string> objects = opt.objects.empty() ? default_objects(data_dir, opt.split) : opt.objects;
+  std::vector<grasps::GraspRecord> out;
+  Progress bar("candidates", hands.size() * objects.size());
+  for (const auto& hand : hands) {
+    LoadedHand h = load_hand(data_dir, hand);
+    for (const auto& object : objects) {
+      auto model = object_model(cache_root, data_dir, object);
+      synth::GraspSynthesizer synthesizer(h.model, h.functional, model, opt.synth);
+      auto c = synthesizer.generate(n, hash64(hand + "." + object + "|baseline|" + std::to_string(opt.seed)));
+      out.insert(out.end(), c.begin(), c.end());
+      bar.tick();
+    }
+  }
+  bar.finish();
+  return out;
+}
+
+nlohmann::json grasp_set_stats(const fs::path& data_dir, const std::vector<grasps::GraspRecord>& records) {
+  std::map<std::string, std::string> split_of;
+  if (!data_dir.empty())
+    for (const auto& e : object::read_split(data_dir)) split_of[e.name] = e.split;
+  std::map<std::string, std::vector<size_t>> by_hand;
+  for (size_t i = 0; i < records.size(); ++i) by_hand[records[i].hand].push_back(i);
+  nlohmann::json out = {{"total", records.size()}, {"hands", nlohmann::json::object()}};
+  for (const auto& [hand, idx] : by_hand) {
+    std::map<std::string, int> per_object, per_split;
+    std::vector<Pose> T;
+    std::vector<Eigen::VectorXd> q;
+    for (size_t i : idx) {
+      const auto& r = records[i];
+      ++per_object[r.object];
+      auto it = split_of.find(r.object);
+      ++per_split[it == split_of.end() ? (is_analytic_object(r.object) ? "shape" : "unknown") : it->second];
+      T.push_back(Pose::from(r.T_w)), q.push_back(r.q);
+    }
+    std::vector<eval::SimResult> all(idx.size());
+    for (auto& r : all) r.success = true;
+    int min_count = idx.size() ? int(idx.size()) : 0;
+    for (auto& [o, c] : per_object) min_count = std::min(min_count, c);
+    const double div = eval::diversity(T, q, all);
+    out["hands"][hand] = {{"grasps", idx.size()}, {"objects", per_object.size()}, {"min_per_object", min_count},
+                          {"per_split", per_split}, {"per_object", per_object},
+                          {"diversity", std::isfinite(div) ? nlohmann::json(div) : nlohmann::json(nullptr)}};
+  }
+  return out;
+}
+
+}  // namespace funco

@@ -1,0 +1,66 @@
+#pragma once
+// `grasps` stage (DESIGN §8): training grasps for any annotated hand. Per hand x object it synthesises
+// candidates in rounds (datasets/synth), simulates them in filter mode (stages/simulate) and keeps the
+// survivors. Each round is committed to the cache as it finishes, so an interrupted run resumes where it
+// stopped, and raising the target later only runs the missing rounds. `filter_grasps` filters any grasp
+// records (e.g. CMap grasps from a D(R,O) cmap_dataset.pt) the same way.
+#include <filesystem>
+#include <functional>
+#include <map>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "datasets/grasps/grasp_set.hpp"
+#include "datasets/synth/synthesizer.hpp"
+#include "eval/simulator.hpp"
+
+namespace funco {
+
+struct GraspsStageOptions {
+  std::vector<std::string> hands;    // default: the seen hands allegro, barrett, shadowhand
+  std::vector<std::string> objects;  // default: every present object of `split`
+  std::string split = "train";
+  int target = 30;                   // filtered grasps wanted per hand x object
+  std::map<std::string, int> hand_target;  // per-hand override of target
+  int round = 24;                    // candidates per round
+  int max_candidates = 400;          // per hand x object: stop there even when short of the target
+  uint64_t seed = 1;
+  int jobs = 0;
+  bool cached_only = false;          // assemble what the cache holds, run nothing
+  synth::SynthOptions synth;
+};
+
+struct PairProgress {
+  std::string hand, object;
+  int rounds = 0, candidates = 0, survivors = 0;
+  double synth_cpu = 0, filter_cpu = 0;  // CPU seconds
+  bool ran = false;                      // false: everything came from the cache
+};
+
+struct GraspsStageResult {
+  std::vector<PairProgress> pairs;
+  std::vector<grasps::GraspRecord> survivors;  // every pair's survivors, pair by pair
+};
+
+GraspsStageResult run_grasps_stage(const std::filesystem::path& cache_root, const std::filesystem::path& data_dir,
+                                   const GraspsStageOptions& opt);
+
+// Unfiltered candidates, n per hand x object (the synthesiser as a baseline method), deterministic per seed.
+std::vector<grasps::GraspRecord> synthesize_candidates(const std::filesystem::path& cache_root,
+                                                       const std::filesystem::path& data_dir,
+                                                       const GraspsStageOptions& opt, int n);
+
+// Survivors of the filter-mode simulation, in input order; `results` (optional) gets every result.
+std::vector<grasps::GraspRecord> filter_grasps(const std::filesystem::path& cache_root, const std::filesystem::path& data_dir,
+                                               const std::vector<grasps::GraspRecord>& records, const std::string& where,
+                                               int jobs, std::vector<eval::SimResult>* results = nullptr);
+
+// Counts per hand, per split and per object, and diversity per hand (eval/metrics.hpp definition).
+nlohmann::json grasp_set_stats(const std::filesystem::path& data_dir, const std::vector<grasps::GraspRecord>& records);
+
+// The repository's committed training set (datasets/synthesised/train.fgs), reproduced by `make grasps`.
+std::filesystem::path default_grasp_set();
+
+}  // namespace funco

@@ -1,0 +1,421 @@
+#include "stages/train.hpp"
+
+#include "stages/vqvae.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdlib>
+#include <map>
+#include <memory>
+#include <random>
+#include <sstream>
+
+#include <opencv2/imgproc.hpp>
+
+#include "datasets/hand/hand_registry.hpp"
+#include "datasets/object/object_cache.hpp"
+#include "datasets/object/split.hpp"
+#include "models/funco/checkpoint.hpp"
+#include "models/funco/object_input.hpp"
+#include "models/nn/kernels.hpp"
+#include "eval/contact_shape.hpp"
+#include "eval/grasp_seed.hpp"
+#include "models/render/canvas.hpp"
+#include "pipeline/core/error.hpp"
+#include "pipeline/core/io.hpp"
+#include "pipeline/core/progress.hpp"
+#include "stages/hands.hpp"
+#include "stages/targets.hpp"
+
+namespace funco {
+
+using model::FuncoConfig;
+using model::LossRow;
+using nn::Tensor;
+
+nlohmann::json EpochLog::to_json() const {
+  return {{"epoch", epoch},     {"lr", lr},
+          {"loss", loss},       {"wrist_t", wrist_t},
+          {"wrist_r", wrist_r}, {"other_t", other_t},
+          {"other_r", other_r}, {"penetration", penetration},
+          {"contact", contact}, {"val_loss", std::isfinite(val_loss) ? nlohmann::json(val_loss) : nlohmann::json()},
+          {"seconds", seconds}, {"rows_per_second", rows_per_second}};
+}
+
+EpochLog EpochLog::from_json(const nlohmann::json& j) {
+  EpochLog e;
+  e.epoch = j.at("epoch"), e.lr = j.at("lr"), e.loss = j.at("loss");
+  e.wrist_t = j.at("wrist_t"), e.wrist_r = j.at("wrist_r"), e.other_t = j.at("other_t"), e.other_r = j.at("other_r");
+  e.penetration = j.at("penetration"), e.contact = j.at("contact");
+  e.val_loss = j.at("val_loss").is_null() ? NAN : j.at("val_loss").get<double>();
+  e.seconds = j.at("seconds"), e.rows_per_second = j.at("rows_per_second");
+  return e;
+}
+
+nlohmann::json TrainResult::to_json() const {
+  nlohmann::json h = nlohmann::json::array();
+  for (auto& e : history) h.push_back(e.to_json());
+  return {{"checkpoint", checkpoint.string()}, {"config", config.name},       {"parameters", parameters},
+          {"train_grasps", train_grasps},      {"val_grasps", val_grasps},    {"start_epoch", start_epoch},
+          {"epochs", history.empty() ? 0 : history.back().epoch},             {"history", h}};
+}
+
+namespace {
+
+struct Item {
+  int hand = 0, object = 0;
+  const GraspTarget* target = nullptr;
+};
+
+struct Data {
+  std::vector<TargetSet> sets;
+  std::vector<HandTensors> tensors;
+  std::vector<model::HandInput> hands;
+  std::vector<std::unique_ptr<object::ObjectModel>> objects;
+  std::vector<model::ObjectInput> object_inputs;
+  std::vector<std::vector<Item>> train_by_hand;  // per hand
+  std::vector<Item> val;
+  std::vector<const model::HandInput*> hand_ptrs;
+  std::vector<const model::ObjectInput*> object_ptrs;
+};
+
+LossRow make_row(const Data& d, const Item& it, int64_t t, int k) {
+  LossRow r;
+  r.hand = it.hand, r.object = it.object, r.reference = k, r.t = t;
+  target_to_x0(*it.target, d.tensors[size_t(it.hand)], k, d.object_inputs[size_t(it.object)].scale, r.x0.data());
+  return r;
+}
+
+std::string csv_text(const std::vector<EpochLog>& h) {
+  std::ostringstream s;
+  s << "epoch,lr,loss,wrist_t,wrist_r,other_t,other_r,penetration,contact,val_loss,seconds,rows_per_second\n";
+  for (auto& e : h) {
+    s << e.epoch << ',' << e.lr << ',' << e.loss << ',' << e.wrist_t << ',' << e.wrist_r << ',' << e.other_t << ','
+      << e.other_r << ',' << e.penetration << ',' << e.contact << ',';
+    if (std::isfinite(e.val_loss)) s << e.val_loss;
+    s << ',' << e.seconds << ',' << e.rows_per_second << '\n';
+  }
+  return s.str();
+}
+
+// Train (blue) and validation (red) loss against epoch, log10 y axis.
+cv::Mat loss_plot(const std::vector<EpochLog>& h) {
+  const int W = 800, H = 450, L = 70, R = 20, T = 40, Bm = 50;
+  cv::Mat img(H, W, CV_8UC3, cv::Scalar(255, 255, 255));
+  double lo = 1e30, hi = -1e30;
+  for (auto& e : h)
+    for (double v : {e.loss, e.val_loss})
+      if (std::isfinite(v) && v > 0) lo = std::min(lo, std::log10(v)), hi = std::max(hi, std::log10(v));
+  if (!(hi >= lo)) lo = -1, hi = 1;
+  lo = std::floor(lo * 2) / 2, hi = std::ceil(hi * 2) / 2;
+  if (hi - lo < 0.5) hi = lo + 0.5;
+  const double e0 = h.empty() ? 0 : double(h.front().epoch), e1 = h.empty() ? 1 : std::max(double(h.back().epoch), e0 + 1);
+  auto px = [&](double e, double v) {
+    return cv::Point(int(L + (W - L - R) * (e - e0) / (e1 - e0)), int(H - Bm - (H - T - Bm) * (std::log10(v) - lo) / (hi - lo)));
+  };
+  cv::rectangle(img, {L, T}, {W - R, H - Bm}, cv::Scalar(0, 0, 0), 1);
+  for (double y = lo; y <= hi + 1e-9; y += 0.5) {
+    cv::Point p = px(e0, std::pow(10, y));
+    cv::line(img, {L, p.y}, {W - R, p.y}, cv::Scalar(225, 225, 225), 1);
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%.3g", std::pow(10, y));
+    cv::putText(img, buf, {5, p.y + 4}, cv::FONT_HERSHEY_SIMPLEX, 0.4, cv::Scalar(30, 30, 30));
+  }
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "epoch %g", e0);
+  cv::putText(img, buf, {L, H - Bm + 20}, cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(30, 30, 30));
+  std::snprintf(buf, sizeof buf, "epoch %g", e1);
+  cv::putText(img, buf, {W - R - 80, H - Bm + 20}, cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(30, 30, 30));
+  cv::putText(img, "FunCo training loss (blue: train, red: validation)", {L, 25}, cv::FONT_HERSHEY_SIMPLEX, 0.55,
+              cv::Scalar(30, 30, 30));
+  auto series = [&](auto get, cv::Scalar col) {
+    for (size_t i = 0; i < h.size(); ++i) {
+      double v = get(h[i]);
+      if (!(std::isfinite(v) && v > 0)) continue;
+      cv::circle(img, px(double(h[i].epoch), v), 3, col, cv::FILLED);
+      if (i > 0) {
+        double u = get(h[i - 1]);
+        if (std::isfinite(u) && u > 0) cv::line(img, px(double(h[i - 1].epoch), u), px(double(h[i].epoch), v), col, 2);
+      }
+    }
+  };
+  series([](const EpochLog& e) { return e.loss; }, cv::Scalar(200, 90, 20));
+  series([](const EpochLog& e) { return e.val_loss; }, cv::Scalar(40, 40, 210));
+  return img;
+}
+
+}  // namespace
+
+TrainResult run_train_stage(const fs::path& cache_root, const fs::path& data_dir, const TrainOptions& opt) {
+  FuncoConfig cfg = FuncoConfig::resolve(opt.config);
+  if (opt.epochs) cfg.epochs = *opt.epochs;
+  if (opt.lr) cfg.lr = *opt.lr;
+  if (opt.batch) cfg.batch = *opt.batch;
+  try {
+    cfg.validate();
+  } catch (const std::invalid_argument& e) {
+    fail_input("--config " + opt.config, e.what());
+  }
+  if (opt.out.empty()) fail_input("--out", "a run directory is required");
+  fs::create_directories(opt.out);
+  const fs::path ckpt = opt.out / "last.ckpt";
+  nn::set_num_threads(opt.jobs);
+
+  // ---- frozen object encoder
+  std::unique_ptr<nn::VqVae> vq;
+  std::unique_ptr<model::LoadedFunco> resumed;
+  if (fs::exists(ckpt)) {
+    resumed = std::make_unique<model::LoadedFunco>(model::load_funco_checkpoint(ckpt));
+    nlohmann::json a = nlohmann::json::parse(resumed->config.to_json()), b = nlohmann::json::parse(cfg.to_json());
+    a.erase("epochs"), b.erase("epochs"), b["object_dim"] = a["object_dim"];
+    if (a != b)
+      fail_input(ckpt.string(), "was trained with another config ('" + resumed->config.name +
+                                    "'); resume with the same --config/--lr/--batch or use a new --out");
+    if (resumed->meta.value("grasps_hash", std::string()) != hex64(hash_file(opt.grasps)))
+      fail_input(ckpt.string(), "was trained on another grasp file; use a new --out");
+    vq = std::move(resumed->vqvae);
+  } else if (!opt.vqvae.empty()) {
+    vq = nn::VqVae::load(opt.vqvae);
+  } else if (fs::exists(default_vqvae_checkpoint())) {
+    vq = nn::VqVae::load(default_vqvae_checkpoint());  // the committed pre-trained encoder (make vqvae)
+  } else {
+    vq = std::make_unique<nn::VqVae>(nn::VqVaeConfig{});  // untrained but frozen: centres + scale still carry geometry
+  }
+  cfg.object_dim = vq->config().feature_dim() + 4;
+
+  // ---- data: targets, hands, objects, split
+  Data d;
+  std::map<std::string, int> object_index;
+  auto load = [&](const std::string& name) -> int {
+    auto it = object_index.find(name);
+    if (it != object_index.end()) return it->second;
+    d.objects.push_back(std::make_unique<object::ObjectModel>(object::load_object(cache_root, data_dir, name)));
+    return object_index[name] = int(d.objects.size() - 1);
+  };
+  d.sets = run_targets_stage(cache_root, data_dir, opt.grasps, [&](const std::string& n) { return d.objects[size_t(load(n))]->scale; });
+  for (auto& s : d.sets)
+    for (auto& on : s.objects) load(on);  // a cached target set never asked for the scales
+  std::vector<std::string> names;
+  for (auto& s : d.sets) names.push_back(s.hand);
+  for (auto& r : run_hands_stage(cache_root, data_dir, names, {}, opt.jobs)) d.tensors.push_back(std::move(r.tensors));
+  for (auto& t : d.tensors) d.hands.push_back(model::make_hand_input(t, cfg));
+  d.object_inputs.resize(d.objects.size());
+  for (auto& [name, i] : object_index) {
+    const object::ObjectModel& o = *d.objects[size_t(i)];
+    d.object_inputs[size_t(i)] = model::make_object_input(*vq, model::strided_cloud(o.samples.points, vq->config().num_points),
+                                                          o.scale, &o.sdf);
+  }
+  std::map<std::string, std::string> split;
+  if (!data_dir.empty())
+    for (auto& e : object::read_split(data_dir)) split[e.name] = e.split;
+  d.train_by_hand.resize(d.sets.size());
+  for (size_t h = 0; h < d.sets.size(); ++h)
+    for (size_t g = 0; g < d.sets[h].targets.size(); ++g) {
+      const std::string& on = d.sets[h].objects[size_t(d.sets[h].object_of[g])];
+      Item it{int(h), object_index.at(on), &d.sets[h].targets[g]};
+      (split.count(on) && split[on] == "validate" ? d.val : d.train_by_hand[h]).push_back(it);
+    }
+  std::vector<int> hands_with_data;
+  int64_t n_train = 0;
+  for (size_t h = 0; h < d.train_by_hand.size(); ++h)
+    if (!d.train_by_hand[h].empty()) hands_with_data.push_back(int(h)), n_train += int64_t(d.train_by_hand[h].size());
+  if (hands_with_data.empty()) fail_input(opt.grasps.string(), "no grasps on training objects");
+  for (auto& h : d.hands) d.hand_ptrs.push_back(&h);
+  for (auto& o : d.object_inputs) d.object_ptrs.push_back(&o);
+
+  // ---- model + optimiser (+ resume)
+  model::FuncoModel* net;
+  std::unique_ptr<model::FuncoModel> fresh;
+  if (resumed) {
+    net = resumed->model.get();
+  } else {
+    fresh = std::make_unique<model::FuncoModel>(cfg);
+    net = fresh.get();
+  }
+  nn::Adam adam(net->named_parameters(), {.lr = cfg.lr});
+  nn::StepLR sched_lr(adam, cfg.lr_step, cfg.lr_gamma);
+  TrainResult res;
+  res.checkpoint = ckpt;
+  res.config = cfg;
+  res.parameters = net->num_parameters();
+  res.train_grasps = n_train;
+  res.val_grasps = int64_t(d.val.size());
+  if (resumed) {
+    nn::load_optimizer(resumed->raw, adam, ckpt.string());
+    for (auto& e : resumed->meta.at("history")) res.history.push_back(EpochLog::from_json(e));
+    res.start_epoch = resumed->meta.at("epoch").get<int64_t>();
+  }
+  const model::Schedule sched(cfg);
+  const std::string grasps_hash = hex64(hash_file(opt.grasps));
+  const int64_t K = d.hands[0].references;
+  const int64_t steps = opt.steps_per_epoch > 0 ? opt.steps_per_epoch : (n_train + cfg.batch - 1) / cfg.batch;
+
+  // Fixed validation rows: evenly strided held-out grasps × timesteps, fixed references and noise.
+  std::vector<LossRow> val_rows;
+  {
+    nn::Rng vr(777);
+    const int64_t want = std::min<int64_t>(opt.max_val_rows, int64_t(d.val.size()) * cfg.timesteps_per_grasp);
+    for (int64_t i = 0; i < want; ++i) {
+      const Item& it = d.val[size_t(i * int64_t(d.val.size()) / std::max<int64_t>(want, 1))];
+      val_rows.push_back(make_row(d, it, vr.randint(cfg.T), int(vr.randint(d.hands[size_t(it.hand)].references))));
+    }
+  }
+  nn::Rng val_noise_rng(778);
+  Tensor val_eps = Tensor::randn({int64_t(val_rows.size()), kSlots, 6}, val_noise_rng);
+
+  if (std::getenv("FUNCO_PROFILE")) nn::set_profiling(true);
+  for (int64_t epoch = res.start_epoch; epoch < cfg.epochs; ++epoch) {
+    sched_lr.set_epoch(epoch);
+    nn::Rng rng(cfg.seed * 1000003ull + uint64_t(epoch) * 7919ull + 1);
+    EpochLog log;
+    log.epoch = epoch + 1;
+    log.lr = adam.lr();
+    auto t0 = std::chrono::steady_clock::now();
+    Progress bar("train epoch " + std::to_string(epoch + 1) + "/" + std::to_string(cfg.epochs), size_t(steps));
+    for (int64_t s = 0; s < steps; ++s) {
+      std::vector<LossRow> rows;
+      for (int64_t g = 0; g < cfg.batch; ++g) {
+        int h = hands_with_data[size_t(rng.randint(int64_t(hands_with_data.size())))];  // balanced over hands
+        const Item& it = d.train_by_hand[size_t(h)][size_t(rng.randint(int64_t(d.train_by_hand[size_t(h)].size())))];
+        for (int64_t j = 0; j < cfg.timesteps_per_grasp; ++j)
+          rows.push_back(make_row(d, it, rng.randint(cfg.T), int(rng.randint(d.hands[size_t(h)].references))));
+      }
+      Tensor eps = Tensor::randn({int64_t(rows.size()), kSlots, 6}, rng);
+      adam.zero_grad();
+      model::LossTerms L = model::diffusion_loss(*net, sched, d.hand_ptrs, d.object_ptrs, rows, eps);
+      L.total.backward();
+      if (cfg.clip > 0) nn::clip_grad_norm(net->parameters(), cfg.clip);
+      adam.step();
+      log.loss += L.total.item(), log.wrist_t += L.wrist_t.item(), log.wrist_r += L.wrist_r.item();
+      log.other_t += L.other_t.item(), log.other_r += L.other_r.item();
+      if (L.penetration.defined()) log.penetration += L.penetration.item();
+      if (L.contact.defined()) log.contact += L.contact.item();
+      bar.tick();
+    }
+    bar.finish();
+    for (double* v : {&log.loss, &log.wrist_t, &log.wrist_r, &log.other_t, &log.other_r, &log.penetration, &log.contact})
+      *v /= double(steps);
+    if (!val_rows.empty()) {
+      nn::NoGradGuard ng;
+      double tot = 0;
+      const int64_t chunk = 64;
+      for (int64_t a = 0; a < int64_t(val_rows.size()); a += chunk) {
+        int64_t b = std::min<int64_t>(a + chunk, int64_t(val_rows.size()));
+        std::vector<LossRow> part(val_rows.begin() + a, val_rows.begin() + b);
+        tot += model::diffusion_loss(*net, sched, d.hand_ptrs, d.object_ptrs, part, val_eps.slice(0, a, b).contiguous()).total.item() *
+               double(b - a);
+      }
+      log.val_loss = tot / double(val_rows.size());
+    }
+    log.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    log.rows_per_second = double(steps * cfg.batch * cfg.timesteps_per_grasp) / log.seconds;
+    res.history.push_back(log);
+    nlohmann::json hist = nlohmann::json::array();
+    for (auto& e : res.history) hist.push_back(e.to_json());
+    nlohmann::json meta = {{"epoch", epoch + 1}, {"history", hist}, {"grasps", opt.grasps.string()},
+                           {"grasps_hash", grasps_hash}, {"references", K}};
+    model::save_funco_checkpoint(ckpt, *net, *vq, &adam, meta);  // atomic
+    write_file_atomic(opt.out / "loss.csv", csv_text(res.history));
+    write_png((opt.out / "loss.png").string(), loss_plot(res.history));
+    if (std::getenv("FUNCO_PROFILE")) {  // per-op wall time of this epoch, largest first
+      auto snap = nn::profile_snapshot();
+      std::vector<std::pair<double, std::string>> ops;
+      for (auto& [n, p] : snap) ops.emplace_back(p.seconds, n);
+      std::sort(ops.rbegin(), ops.rend());
+      for (size_t i = 0; i < ops.size() && i < 12; ++i) std::fprintf(stderr, "  %-24s %.3f s\n", ops[i].second.c_str(), ops[i].first);
+      nn::profile_reset();
+    }
+    std::fprintf(stderr, "epoch %lld: loss %.4f (wrist t %.3f r %.3f, parts t %.3f r %.3f, pen %.4f, contact %.4f) val %.4f  %.1f s\n",
+                 (long long)log.epoch, log.loss, log.wrist_t, log.wrist_r, log.other_t, log.other_r, log.penetration,
+                 log.contact, log.val_loss, log.seconds);
+  }
+  return res;
+}
+
+}  // namespace funco
+
+// ---------------------------------------------------------------- seed grasps
+
+namespace funco {
+namespace {
+
+// The object turned by R about its origin: sdf(p) = base(Rᵀp).
+class RotatedShape : public eval::ContactShape {
+ public:
+  RotatedShape(std::shared_ptr<const eval::ContactShape> base, const Eigen::Matrix3d& R) : base_(std::move(base)), R_(R) {}
+  double sdf(const Eigen::Vector3d& p, Eigen::Vector3d& grad) const override {
+    Eigen::Vector3d g;
+    double d = base_->sdf(R_.transpose() * p, g);
+    grad = R_ * g;
+    return d;
+  }
+  using eval::ContactShape::sdf;
+  eval::ShapeMass mass(double density) const override {
+    eval::ShapeMass m = base_->mass(density);
+    m.com = R_ * m.com;
+    m.inertia = R_ * m.inertia * R_.transpose();
+    return m;
+  }
+  object::TriMesh mesh() const override {
+    object::TriMesh t = base_->mesh();
+    for (auto& v : t.vertices) v = R_ * v;
+    return t;
+  }
+  double bounding_radius() const override { return base_->bounding_radius(); }
+  std::string name() const override { return base_->name(); }
+
+ private:
+  std::shared_ptr<const eval::ContactShape> base_;
+  Eigen::Matrix3d R_;
+};
+
+}  // namespace
+
+std::vector<grasps::GraspRecord> make_seed_grasps(const fs::path& cache_root, const fs::path& data_dir,
+                                                  const SeedGraspOptions& opt) {
+  std::vector<grasps::GraspRecord> out;
+  std::mt19937_64 rng(opt.seed);
+  std::normal_distribution<double> normal;
+  for (const std::string& hn : opt.hands) {
+    LoadedHand hand = load_hand(data_dir, hn);
+    for (const std::string& on : opt.objects) {
+      auto base = std::make_shared<eval::GridShape>(
+          std::make_shared<const object::ObjectModel>(object::load_object(cache_root, data_dir, on)));
+      std::vector<std::unique_ptr<eval::GraspSimulator>> sims;
+      std::vector<eval::GraspInput> inputs;
+      std::vector<Eigen::Matrix3d> rots;
+      for (int i = 0; i < opt.per_object; ++i) {
+        Eigen::Quaterniond qr(normal(rng), normal(rng), normal(rng), normal(rng));
+        Eigen::Matrix3d R = qr.normalized().toRotationMatrix();
+        auto shape = std::make_shared<RotatedShape>(base, R);
+        sims.push_back(std::make_unique<eval::GraspSimulator>(hand.model, hand.functional, shape));
+        eval::SeedOptions so;
+        so.forward_offset = 0.02 * (uniform01(rng) - 0.3);
+        eval::GraspInput g = eval::approach_grasp(*sims.back(), so);
+        // Back into the object frame: the rotated object is R·object, so T_object = Rᵀ·T.
+        g.T_w = Pose{R.transpose(), Eigen::Vector3d::Zero()} * g.T_w;
+        inputs.push_back(g);
+        rots.push_back(R);
+      }
+      std::vector<bool> keep(inputs.size(), true);
+      if (opt.simulate) {
+        eval::GraspSimulator sim(hand.model, hand.functional, base);
+        auto res = eval::evaluate_grasps(sim, inputs, opt.jobs, "seed " + hn + " " + on);
+        for (size_t i = 0; i < res.size(); ++i) keep[i] = res[i].success;
+      }
+      for (size_t i = 0; i < inputs.size(); ++i) {
+        if (!keep[i]) continue;
+        grasps::GraspRecord r;
+        r.hand = hn, r.object = on;
+        r.T_w = inputs[i].T_w.iso();
+        r.q = inputs[i].q;
+        r.method = "approach-seed";
+        r.seed = int64_t(opt.seed);
+        out.push_back(std::move(r));
+      }
+    }
+  }
+  return out;
+}
+
+}  // namespace funco

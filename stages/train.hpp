@@ -1,0 +1,71 @@
+#pragma once
+// `train` stage (DESIGN §10): grasp records → cached part-pose targets (run_targets_stage) → x0 against a
+// random reference configuration per row; object conditioning from the frozen VQ-VAE (each object encoded
+// once); 10 timesteps per grasp; balanced sampling over hands; Adam with a step schedule; validation loss on
+// the grasps of held-out objects; resumable from DIR/last.ckpt (optimiser state included); loss.csv + loss.png.
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "datasets/grasps/record.hpp"
+#include "models/funco/config.hpp"
+
+namespace funco {
+
+struct TrainOptions {
+  std::string config = "cpu";       // preset (paper, cpu, tiny) or JSON file
+  std::filesystem::path grasps;     // grasp file (.csv, .jsonl, .fgs, .pt)
+  std::filesystem::path out;        // run directory
+  std::optional<int64_t> epochs;    // override the config's
+  std::optional<float> lr;
+  std::optional<int64_t> batch;
+  std::filesystem::path vqvae;      // frozen VQ-VAE checkpoint; empty = default_vqvae_checkpoint() when present, else an untrained (seeded) one
+  int64_t max_val_rows = 320;       // validation rows (grasp × timestep), fixed noise
+  int64_t steps_per_epoch = 0;      // 0: ceil(train grasps / batch)
+  int jobs = 0;
+};
+
+struct EpochLog {
+  int64_t epoch = 0;
+  double lr = 0, loss = 0, wrist_t = 0, wrist_r = 0, other_t = 0, other_r = 0, penetration = 0, contact = 0;
+  double val_loss = NAN;  // L_d + geometric terms on held-out-object grasps (NaN when there are none)
+  double seconds = 0, rows_per_second = 0;
+  nlohmann::json to_json() const;
+  static EpochLog from_json(const nlohmann::json& j);
+};
+
+struct TrainResult {
+  std::filesystem::path checkpoint;
+  model::FuncoConfig config;
+  int64_t parameters = 0;
+  int64_t train_grasps = 0, val_grasps = 0;
+  int64_t start_epoch = 0;  // > 0 when resumed
+  std::vector<EpochLog> history;
+  nlohmann::json to_json() const;
+};
+
+TrainResult run_train_stage(const std::filesystem::path& cache_root, const std::filesystem::path& data_dir,
+                            const TrainOptions& opt);
+
+}  // namespace funco
+
+namespace funco {
+
+// Training grasps made without the synthesiser (until its set exists): eval::approach_grasp (palm toward the
+// object along the wrist's closing axis, fingers closed to contact) on the object turned by `per_object`
+// random rotations, mapped back into the object frame. Optionally kept only when they pass the simulator
+// (validate mode). Objects: "dataset+name" of the object cache.
+struct SeedGraspOptions {
+  std::vector<std::string> hands, objects;
+  int per_object = 20;
+  uint64_t seed = 1;
+  bool simulate = false;  // keep only grasps that succeed in the §9 protocol
+  int jobs = 0;
+};
+std::vector<grasps::GraspRecord> make_seed_grasps(const std::filesystem::path& cache_root, const std::filesystem::path& data_dir,
+                                                  const SeedGraspOptions& opt);
+
+}  // namespace funco

@@ -1,0 +1,236 @@
+// The FunCo model: configs, geometry conventions against forward kinematics, masking of absent slots,
+// a finite-difference check of the whole training loss, the schedule and the checkpoint.
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+
+#include <gtest/gtest.h>
+
+#include "models/funco/checkpoint.hpp"
+#include "models/funco/diffusion.hpp"
+#include "models/nn/kernels.hpp"
+#include "pipeline/core/io.hpp"
+#include "pipeline/core/paths.hpp"
+#include "tests/model/model_fixture.hpp"
+#include "tests/nn/gradcheck.hpp"
+#include "tests/support/support.hpp"
+
+using namespace funco;
+using namespace funco::model;
+using funco::model::fixture::HandFixture;
+namespace fixture = funco::model::fixture;
+
+namespace {
+
+LossRow make_row(const HandFixture& f, const ObjectInput& o, int k, int64_t t, double shift = 0) {
+  auto [T, q] = fixture::centred_grasp(f, shift);
+  FkWorkspace ws(f.hand.model);
+  GraspTarget g = grasp_target(f.hand.model, f.hand.functional, T, q, ws);
+  LossRow r;
+  r.reference = k, r.t = t;
+  target_to_x0(g, f.tensors, k, o.scale, r.x0.data());
+  return r;
+}
+
+}  // namespace
+
+TEST(ModelConfig, PresetsRoundTripAndBadFilesNameThemselves) {
+  for (const char* n : {"paper", "cpu", "tiny"}) {
+    FuncoConfig c = FuncoConfig::resolve(n);
+    EXPECT_EQ(c.name, n);
+    FuncoConfig d = FuncoConfig::from_json(c.to_json(), "x");
+    EXPECT_EQ(d.to_json(), c.to_json());
+  }
+  fs::path dir = make_temp_dir("model_config");
+  {
+    std::ofstream(dir / "bad.json") << "{\"node_dim\": 7, \"heads\": 2}";
+    std::ofstream(dir / "broken.json") << "{\"node_dim\": ";
+    std::ofstream(dir / "unknown.json") << "{\"nodes\": 64}";
+    std::ofstream(dir / "ok.json") << "{\"name\": \"tiny\", \"units\": 3}";
+  }
+  funco::test::expect_input_error([&] { FuncoConfig::resolve((dir / "bad.json").string()); }, {"bad.json", "node_dim"});
+  funco::test::expect_input_error([&] { FuncoConfig::resolve((dir / "broken.json").string()); }, {"broken.json"});
+  funco::test::expect_input_error([&] { FuncoConfig::resolve((dir / "unknown.json").string()); }, {"unknown.json", "nodes"});
+  funco::test::expect_input_error([&] { FuncoConfig::resolve((dir / "missing.json").string()); }, {"missing.json"});
+  FuncoConfig ok = FuncoConfig::resolve((dir / "ok.json").string());
+  EXPECT_EQ(ok.units, 3);
+  EXPECT_EQ(ok.node_dim, tiny_config().node_dim);
+}
+
+TEST(ModelConfig, ParameterCounts) {
+  for (const char* n : {"paper", "cpu", "tiny"}) {
+    FuncoModel m(FuncoConfig::resolve(n));
+    std::printf("[ parameters ] %-5s %10lld (%.3f M)\n", n, (long long)m.num_parameters(), m.num_parameters() / 1e6);
+    EXPECT_GT(m.num_parameters(), 0);
+  }
+  FuncoModel paper(paper_config());
+  EXPECT_GT(paper.num_parameters(), 8'000'000);  // paper: 13.041 M trainable (see docs/model.md for the difference)
+  EXPECT_LT(paper.num_parameters(), 16'000'000);
+}
+
+// compose_poses + parts_to_object on the x0 of a grasp put the part points where forward kinematics does.
+TEST(ModelGeometry, StateComposesBackToForwardKinematics) {
+  HandFixture f;
+  auto obj = fixture::make_sphere(0.05f, 25, 68, 3);
+  FuncoConfig cfg = tiny_config();
+  HandInput h = make_hand_input(f.tensors, cfg);
+  for (int k : {0, 3}) {
+    LossRow r = make_row(f, obj->input, k, 0);
+    Tensor x = Tensor::from({1, kSlots, 6}, std::vector<float>(r.x0.begin(), r.x0.end()));
+    Tensor ref = h.ref.slice(0, k, k + 1).contiguous();
+    Tensor scale = Tensor::full({1}, obj->input.scale), mirror = Tensor::full({1}, h.right_handed ? -1.f : 1.f);
+    Var pts = parts_to_object(compose_poses(Var(x), ref, scale), Var(h.surface.unsqueeze(0)), mirror);
+    auto [T, q] = fixture::centred_grasp(f);
+    FkWorkspace ws(f.hand.model);
+    forward_kinematics(f.hand.model, T, q, ws);
+    const int64_t Q = h.surface.size(1);
+    double worst = 0;
+    int checked = 0;
+    for (int s = 0; s < kSlots; ++s) {
+      int pi = f.hand.functional.slot_part[s];
+      if (pi < 0) continue;
+      const FunctionalPart& part = f.hand.functional.parts[size_t(pi)];
+      Pose world = ws.link[size_t(part.frame_link)] * part.local;
+      for (int64_t qq = 0; qq < Q; ++qq) {
+        Eigen::Vector3d expect = world * part.cloud[size_t(qq * int64_t(part.cloud.size()) / Q)];
+        for (int a = 0; a < 3; ++a) worst = std::max(worst, std::abs(pts.value().at({0, s * Q + qq, a}) - expect[a]));
+        ++checked;
+      }
+    }
+    EXPECT_GT(checked, 100);
+    EXPECT_LT(worst, 2e-5) << "reference " << k;
+  }
+}
+
+// Absent slots (the procedural hand fills 20 of 25) never influence the valid outputs, and their outputs are 0.
+TEST(ModelMasks, AbsentSlotsChangeNothing) {
+  HandFixture f;
+  FuncoConfig cfg = tiny_config();
+  FuncoModel model(cfg);
+  auto obj = fixture::make_sphere(0.05f, 25, cfg.object_dim, 3);
+  HandInput h = make_hand_input(f.tensors, cfg);
+  std::vector<int> absent;
+  for (int s = 0; s < kSlots; ++s)
+    if (!h.valid.data()[s]) absent.push_back(s);
+  ASSERT_GE(absent.size(), 2u);
+  std::vector<RowSpec> rows = {{0, 1, obj->input.conditioning, obj->input.centres, obj->input.scale},
+                               {0, 2, obj->input.conditioning, obj->input.centres, obj->input.scale}};
+  nn::Rng rng(5);
+  Tensor x = Tensor::randn({2, kSlots, 6}, rng);
+  std::vector<int64_t> t = {10, 700};
+  nn::NoGradGuard ng;
+  Tensor base = model.denoise(Var(x), t, model.condition({&h}, rows)).value();
+
+  // Perturb every input of the absent slots: state, clouds, attributes, references; swap two absent slots' states.
+  HandInput h2 = h;
+  h2.cloud = h.cloud.clone(), h2.attributes = h.attributes.clone(), h2.ref = h.ref.clone();
+  Tensor x2 = x.clone();
+  for (int s : absent) {
+    for (int64_t i = 0; i < h2.cloud.size(1) * 4; ++i) h2.cloud.data()[s * h2.cloud.size(1) * 4 + i] = rng.normal();
+    for (int a = 0; a < kNodeAttr; ++a) h2.attributes.data()[s * kNodeAttr + a] = rng.normal();
+    for (int k = 0; k < h2.references; ++k)
+      for (int c = 0; c < 6; ++c) h2.ref.data()[(k * kSlots + s) * 6 + c] = rng.normal();
+    for (int b = 0; b < 2; ++b)
+      for (int c = 0; c < 6; ++c) x2.data()[(b * kSlots + s) * 6 + c] = 3 * rng.normal();
+  }
+  for (int c = 0; c < 6; ++c) std::swap(x2.data()[absent[0] * 6 + c], x2.data()[absent[1] * 6 + c]);
+  Tensor pert = model.denoise(Var(x2), t, model.condition({&h2}, rows)).value();
+  double worst = 0, valid_mag = 0;
+  for (int b = 0; b < 2; ++b)
+    for (int s = 0; s < kSlots; ++s)
+      for (int c = 0; c < 6; ++c) {
+        float a = base.at({b, s, c}), p = pert.at({b, s, c});
+        if (h.valid.data()[s]) {
+          worst = std::max(worst, double(std::abs(a - p)));
+          valid_mag = std::max(valid_mag, double(std::abs(a)));
+        } else {
+          EXPECT_EQ(a, 0.f);
+          EXPECT_EQ(p, 0.f);
+        }
+      }
+  EXPECT_LT(worst, 1e-5);
+  EXPECT_GT(valid_mag, 1e-3);  // the valid outputs are not trivially zero
+  // ...while a valid slot's state does change them.
+  Tensor x3 = x.clone();
+  x3.data()[1 * 6] += 0.5f;
+  Tensor moved = model.denoise(Var(x3), t, model.condition({&h}, rows)).value();
+  EXPECT_GT(std::abs(moved.at({0, 2, 0}) - base.at({0, 2, 0})) + std::abs(moved.at({0, 0, 0}) - base.at({0, 0, 0})), 1e-6);
+}
+
+// The complete training loss (four L_d blocks + penetration + contact) of the tiny model against central
+// differences, with respect to the state embedding (upstream of every unit) and the output head.
+TEST(ModelGradients, FullTrainingLossMatchesFiniteDifferences) {
+  nn::set_num_threads(1);
+  HandFixture f;
+  FuncoConfig cfg = tiny_config();
+  cfg.lambda_p = 1, cfg.lambda_c = 1;
+  cfg.contact_threshold = 0.03f;  // make sure some parts count as contacts
+  FuncoModel model(cfg);
+  Schedule sched(cfg);
+  auto obj = fixture::make_sphere(0.05f, 25, cfg.object_dim, 3);
+  HandInput h = make_hand_input(f.tensors, cfg);
+  std::vector<LossRow> rows = {make_row(f, obj->input, 0, 3), make_row(f, obj->input, 2, 40, 0.01)};
+  nn::Rng rng(9);
+  Tensor eps = Tensor::randn({2, kSlots, 6}, rng);
+  {
+    LossTerms L = diffusion_loss(model, sched, {&h}, {&obj->input}, rows, eps);
+    ASSERT_TRUE(L.penetration.defined() && L.contact.defined());
+    EXPECT_GT(L.penetration.item(), 0) << "the centred grasp penetrates the sphere";
+    EXPECT_GT(L.contact.item(), 0);
+    Tensor c = contact_parts(model, {&h}, {&obj->input}, rows);
+    float n = 0;
+    for (int64_t i = 0; i < c.numel(); ++i) n += c.data()[i];
+    EXPECT_GT(n, 0);
+  }
+  Var w0 = model.x_embed->weight, w1 = model.head->weight;
+  auto loss = [&](const std::vector<Var>& in) {
+    model.x_embed->weight = in[0];
+    model.head->weight = in[1];
+    return diffusion_loss(model, sched, {&h}, {&obj->input}, rows, eps).total;
+  };
+  nn::test::GradCheckOptions opt;
+  opt.eps = 2e-3f;
+  opt.atol = 3e-3;
+  opt.rtol = 3e-2;
+  EXPECT_GRADCHECK("funco training loss", loss, {w0.value().clone(), w1.value().clone()}, opt);
+  model.x_embed->weight = w0, model.head->weight = w1;
+}
+
+TEST(ModelDiffusion, LinearScheduleAndDdimTimesteps) {
+  FuncoConfig cfg = cpu_config();
+  Schedule s(cfg);
+  ASSERT_EQ(s.T(), 1000);
+  EXPECT_NEAR(s.beta.front(), 1e-4, 1e-9);
+  EXPECT_NEAR(s.beta.back(), 0.02, 1e-9);
+  double ab = 1;
+  for (int t = 0; t < 1000; ++t) ab *= 1 - (1e-4 + (0.02 - 1e-4) * t / 999.0);
+  EXPECT_NEAR(s.alpha_bar.back() / ab, 1.0, 1e-5);  // β stored from float config values
+  EXPECT_LT(s.alpha_bar.back(), 1e-4);
+  auto ts = ddim_timesteps(1000, 20);
+  ASSERT_EQ(ts.size(), 20u);
+  EXPECT_EQ(ts.front(), 999);
+  EXPECT_EQ(ts[1], 949);
+  EXPECT_EQ(ts.back(), 49);
+}
+
+TEST(ModelCheckpoint, RoundTripAndTruncation) {
+  FuncoConfig cfg = tiny_config();
+  FuncoModel model(cfg);
+  nn::VqVaeConfig vc;
+  vc.seed = 4;
+  nn::VqVae vq(vc);
+  fs::path dir = make_temp_dir("model_ckpt");
+  save_funco_checkpoint(dir / "m.ckpt", model, vq, nullptr, {{"epoch", 3}});
+  LoadedFunco l = load_funco_checkpoint(dir / "m.ckpt");
+  EXPECT_EQ(l.config.to_json(), cfg.to_json());
+  EXPECT_EQ(l.meta["epoch"], 3);
+  auto a = model.named_parameters(), b = l.model->named_parameters();
+  ASSERT_EQ(a.size(), b.size());
+  for (size_t i = 0; i < a.size(); ++i) EXPECT_EQ(a[i].second.value().to_vector(), b[i].second.value().to_vector()) << a[i].first;
+  EXPECT_EQ(vq.codebook.value().to_vector(), l.vqvae->codebook.value().to_vector());
+  std::string bytes = read_file(dir / "m.ckpt");
+  write_file_atomic(dir / "cut.ckpt", bytes.substr(0, bytes.size() / 2));
+  funco::test::expect_input_error([&] { load_funco_checkpoint(dir / "cut.ckpt"); }, {"cut.ckpt"});
+  nn::save_checkpoint(dir / "other.ckpt", nn::Checkpoint{"{}", {}});
+  funco::test::expect_input_error([&] { load_funco_checkpoint(dir / "other.ckpt"); }, {"other.ckpt", "not a FunCo"});
+}

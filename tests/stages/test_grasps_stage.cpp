@@ -1,0 +1,103 @@
+// The grasps stage: synthesise + filter per hand x object, resumable round by round; the set statistics.
+#include <gtest/gtest.h>
+
+#include "datasets/grasps/grasp_set.hpp"
+#include "pipeline/core/io.hpp"
+#include "pipeline/core/paths.hpp"
+#include "stages/grasps.hpp"
+#include "tests/support/support.hpp"
+
+using namespace funco;
+namespace fs = std::filesystem;
+
+namespace {
+
+GraspsStageOptions box_options(int target) {
+  GraspsStageOptions o;
+  o.hands = {"parametric"};
+  o.objects = {"shape+box"};
+  o.target = target;
+  o.round = 4;
+  o.max_candidates = 12;
+  o.seed = 5;
+  return o;
+}
+
+}  // namespace
+
+TEST(GraspsStage, ResumesRoundByRoundAndRaisingTheTargetOnlyRunsTheMissingRounds) {
+  fs::path cache = make_temp_dir("grasps_stage");
+  auto first = run_grasps_stage(cache, {}, box_options(1));
+  ASSERT_EQ(first.pairs.size(), 1u);
+  const PairProgress& a = first.pairs[0];
+  EXPECT_TRUE(a.ran);
+  EXPECT_GE(a.rounds, 1);
+  EXPECT_EQ(a.candidates, 4 * a.rounds);
+  EXPECT_EQ(size_t(a.survivors), first.survivors.size());
+  for (const auto& r : first.survivors) {
+    EXPECT_EQ(r.hand, "parametric");
+    EXPECT_EQ(r.object, "shape+box");
+  }
+
+  // The same target again: everything from the cache.
+  auto again = run_grasps_stage(cache, {}, box_options(1));
+  EXPECT_FALSE(again.pairs[0].ran);
+  EXPECT_EQ(again.pairs[0].rounds, a.rounds);
+  ASSERT_EQ(again.survivors.size(), first.survivors.size());
+
+  // A larger target continues from the committed rounds up to max_candidates; the earlier survivors are kept
+  // unchanged and the result equals a run made in one go.
+  auto more = run_grasps_stage(cache, {}, box_options(100));
+  EXPECT_TRUE(more.pairs[0].ran);
+  EXPECT_EQ(more.pairs[0].candidates, 12);
+  ASSERT_GE(more.survivors.size(), first.survivors.size());
+  for (size_t i = 0; i < first.survivors.size(); ++i) EXPECT_EQ(more.survivors[i].seed, first.survivors[i].seed);
+  fs::path fresh = make_temp_dir("grasps_stage_once");
+  auto once = run_grasps_stage(fresh, {}, box_options(100));
+  ASSERT_EQ(once.survivors.size(), more.survivors.size());
+  for (size_t i = 0; i < once.survivors.size(); ++i) {
+    EXPECT_EQ(once.survivors[i].seed, more.survivors[i].seed);
+    EXPECT_TRUE(once.survivors[i].q.isApprox(more.survivors[i].q, 1e-12));
+  }
+}
+
+TEST(GraspsStage, DamagedPairCacheIsRebuilt) {
+  fs::path cache = make_temp_dir("grasps_stage_damage");
+  auto first = run_grasps_stage(cache, {}, box_options(1));
+  fs::path fgs = cache / "grasps" / "parametric.shape+box.fgs";
+  ASSERT_TRUE(fs::exists(fgs));
+  std::string bytes = read_file(fgs);
+  write_file_atomic(fgs, bytes.substr(0, bytes.size() / 2));
+  auto again = run_grasps_stage(cache, {}, box_options(1));
+  EXPECT_TRUE(again.pairs[0].ran);
+  EXPECT_EQ(again.pairs[0].rounds, first.pairs[0].rounds);
+  EXPECT_EQ(again.survivors.size(), first.survivors.size());
+}
+
+TEST(GraspsStage, StatsCountPerHandSplitAndObject) {
+  std::vector<grasps::GraspRecord> rs;
+  for (int i = 0; i < 5; ++i) {
+    grasps::GraspRecord r;
+    r.hand = i < 3 ? "parametric" : "other";
+    r.object = i % 2 ? "shape+box" : "shape+sphere";
+    r.T_w = Eigen::Isometry3d::Identity();
+    r.T_w.translation() = Eigen::Vector3d(0.01 * i, 0, 0);
+    r.q = Eigen::VectorXd::Constant(2, 0.1 * i);
+    rs.push_back(r);
+  }
+  auto s = grasp_set_stats({}, rs);
+  EXPECT_EQ(s["total"], 5);
+  EXPECT_EQ(s["hands"]["parametric"]["grasps"], 3);
+  EXPECT_EQ(s["hands"]["parametric"]["per_object"]["shape+sphere"], 2);
+  EXPECT_EQ(s["hands"]["parametric"]["min_per_object"], 1);
+  EXPECT_EQ(s["hands"]["parametric"]["per_split"]["shape"], 3);
+  // Diversity of parametric (i = 0, 1, 2): x steps 0.01 m (sample std 0.01), two joints step 0.1 (std 0.1); 8 dims.
+  EXPECT_NEAR(s["hands"]["parametric"]["diversity"].get<double>(), (0.01 + 2 * 0.1) / 8.0, 1e-9);
+  EXPECT_TRUE(s["hands"]["other"]["diversity"].get<double>() > 0);
+}
+
+TEST(GraspsStage, BadOptionsAreInputErrors) {
+  auto o = box_options(1);
+  o.round = 0;
+  test::expect_input_error([&] { run_grasps_stage(make_temp_dir("grasps_bad"), {}, o); }, {"--round"});
+}

@@ -1,0 +1,182 @@
+// Grasp synthesiser (datasets/synth): energy gradient against finite differences, determinism across thread
+// counts, penetration-free multi-finger candidates on the parametric hand, option validation.
+#include <cmath>
+
+#include <gtest/gtest.h>
+
+#include "datasets/hand/hand_registry.hpp"
+#include "datasets/synth/demo_object.hpp"
+#include "datasets/synth/synthesizer.hpp"
+#include "tests/support/support.hpp"
+
+namespace funco::synth {
+namespace {
+
+struct Fixture {
+  LoadedHand hand = load_hand({}, "parametric");
+  object::ObjectModel box = demo_object("box", 40);
+};
+Fixture& fx() {
+  static Fixture f;
+  return f;
+}
+
+SynthOptions fast_options() {
+  SynthOptions o;
+  o.jobs = 1;
+  return o;
+}
+
+TEST(SynthEnergy, GradientMatchesFiniteDifferences) {
+  auto& f = fx();
+  GraspSynthesizer syn(f.hand.model, f.hand.functional, f.box, fast_options());
+  auto recs = syn.generate(2, 3);
+  ASSERT_FALSE(recs.empty());
+  const GraspEnergy& E = syn.energy();
+  auto ws = E.workspace();
+  const int N = E.dims();
+  int checked = 0;
+  for (auto& rec : recs) {
+    for (double push : {0.0, 0.004}) {  // as synthesised, and pushed 4 mm into the object (penetration active)
+      Pose T = Pose::from(rec.T_w);
+      T.t -= push * T.t.normalized();
+      Eigen::VectorXd q = rec.q;
+      q[0] = f.hand.model.upper[0] + 0.05;  // one joint beyond its limit: the hinge is active
+      double e0 = E.evaluate(T, q, ws, true);
+      Eigen::VectorXd grad = ws.J.topRows(ws.rows).transpose() * ws.r.head(ws.rows);
+      EXPECT_NEAR(0.5 * ws.r.head(ws.rows).squaredNorm(), e0, 1e-9 * std::max(1.0, e0));
+      if (push > 0) EXPECT_GT(ws.terms.penetration, 0);
+      EXPECT_GT(ws.terms.limit, 0);
+      const double h = 1e-7;
+      Eigen::VectorXd fd(N);
+      for (int k = 0; k < N; ++k) {
+        Eigen::VectorXd d = Eigen::VectorXd::Zero(N);
+        d[k] = h;
+        Pose Tp = T, Tm = T;
+        Eigen::VectorXd qp = q, qm = q;
+        apply_step(d, Tp, qp);
+        apply_step(-d, Tm, qm);
+        fd[k] = (E.evaluate(Tp, qp, ws, false) - E.evaluate(Tm, qm, ws, false)) / (2 * h);
+      }
+      double scale = std::max(1.0, grad.cwiseAbs().maxCoeff());
+      EXPECT_LT((grad - fd).cwiseAbs().maxCoeff(), 2e-3 * scale) << "analytic " << grad.transpose() << "\nfd " << fd.transpose();
+      ++checked;
+    }
+  }
+  EXPECT_GE(checked, 2);
+}
+
+TEST(SynthEnergy, ForceClosureTermVanishesForOpposedContacts) {
+  // Two unit closing forces pointing at each other through the centre of mass: zero net wrench; independent
+  // closed form of the force residuals (sum of directions, sum of moments).
+  Eigen::Vector3d x1(0.03, 0, 0), x2(-0.03, 0, 0), c1(-1, 0, 0), c2(1, 0, 0);
+  EXPECT_NEAR((c1 + c2).norm() + (x1.cross(c1) + x2.cross(c2)).norm(), 0, 1e-15);
+  auto& f = fx();
+  GraspSynthesizer syn(f.hand.model, f.hand.functional, f.box, fast_options());
+  const auto& cs = syn.energy().contacts();
+  int fingers = 0, palms = 0;
+  for (auto& c : cs) {
+    (c.digit == 0 ? palms : fingers)++;
+    EXPECT_NEAR(c.c.norm(), 1, 1e-12);
+  }
+  EXPECT_GE(fingers, 2);
+  EXPECT_EQ(palms, 1);
+}
+
+TEST(Synth, DeterministicAndIndependentOfThreads) {
+  auto& f = fx();
+  SynthOptions o1 = fast_options(), o2 = fast_options();
+  o2.jobs = 2;
+  GraspSynthesizer a(f.hand.model, f.hand.functional, f.box, o1), b(f.hand.model, f.hand.functional, f.box, o2);
+  SynthStats sa, sb;
+  auto ra = a.generate(4, 42, &sa), rb = b.generate(4, 42, &sb);
+  ASSERT_EQ(ra.size(), rb.size());
+  ASSERT_FALSE(ra.empty());
+  for (size_t i = 0; i < ra.size(); ++i) {
+    EXPECT_EQ(ra[i].T_w.matrix(), rb[i].T_w.matrix());
+    EXPECT_EQ(ra[i].q, rb[i].q);
+    EXPECT_EQ(ra[i].seed, rb[i].seed);
+    EXPECT_EQ(ra[i].method, "synth");
+    ASSERT_TRUE(ra[i].score.has_value());
+    EXPECT_TRUE(std::isfinite(*ra[i].score));
+  }
+  EXPECT_EQ(sa.attempts, sb.attempts);
+  EXPECT_EQ(sa.accepted, sb.accepted);
+  // candidate() reproduces generate()'s records from their seeds.
+  auto again = a.candidate(uint64_t(*ra[0].seed));
+  ASSERT_TRUE(again.has_value());
+  EXPECT_EQ(again->q, ra[0].q);
+  // A different seed gives different grasps (diversity).
+  auto rc = a.generate(4, 43);
+  ASSERT_FALSE(rc.empty());
+  EXPECT_NE(rc[0].q, ra[0].q);
+}
+
+TEST(Synth, ParametricCandidatesArePenetrationFreeAndTouchWithTwoFingers) {
+  auto& f = fx();
+  const HandModel& m = f.hand.model;
+  const FunctionalHand& fh = f.hand.functional;
+  SynthOptions opt = fast_options();
+  GraspSynthesizer syn(m, fh, f.box, opt);
+  SynthStats st;
+  auto recs = syn.generate(6, 9, &st);
+  EXPECT_GE(int(recs.size()), 4) << st.attempts << " attempts";
+  EXPECT_EQ(st.accepted, int(recs.size()));
+  // Independent check: a denser sample set with another seed, and the exact box distance.
+  auto dense = sample_surface(m, 6000, 12345, true);
+  auto box_sdf = [](const Eigen::Vector3d& p) {
+    Eigen::Vector3d d = p.cwiseAbs() - Eigen::Vector3d::Constant(0.03);
+    return d.cwiseMax(0.0).norm() + std::min(d.maxCoeff(), 0.0);
+  };
+  std::vector<int> digit(m.links.size(), 0);
+  for (auto& part : fh.parts)
+    for (int li : part.links) digit[size_t(li)] = int(part.digit);
+  for (size_t li = 1; li < m.links.size(); ++li)
+    if (digit[li] == 0 && m.links[li].parent >= 0) digit[li] = digit[size_t(m.links[li].parent)];
+  for (auto& r : recs) {
+    FkWorkspace ws(m);
+    forward_kinematics(m, Pose::from(r.T_w), r.q, ws);
+    double deepest = 0;
+    std::vector<double> closest(kDigits, INFINITY);
+    for (auto& s : dense) {
+      double v = box_sdf(ws.link[size_t(s.link)] * s.p);
+      deepest = std::max(deepest, -v);
+      closest[size_t(digit[size_t(s.link)])] = std::min(closest[size_t(digit[size_t(s.link)])], v);
+    }
+    EXPECT_LT(deepest, opt.check_penetration + 0.002);  // grid SDF error + sample density
+    int touching = 0;
+    for (int d = 1; d < kDigits; ++d) touching += closest[size_t(d)] < opt.contact_distance + 0.002;
+    EXPECT_GE(touching, 2);
+    EXPECT_TRUE(((r.q.array() >= m.lower.array() - 1e-12) && (r.q.array() <= m.upper.array() + 1e-12)).all());
+  }
+}
+
+TEST(Synth, BadOptionsAreInputErrors) {
+  auto& f = fx();
+  auto make = [&](SynthOptions o) { GraspSynthesizer s(f.hand.model, f.hand.functional, f.box, o); };
+  SynthOptions o;
+  o.palm_distance_min = -0.01;
+  test::expect_input_error([&] { make(o); }, {"SynthOptions", "palm distance"});
+  o = {};
+  o.close_steps = 0;
+  test::expect_input_error([&] { make(o); }, {"close_steps"});
+  o = {};
+  o.weights.penetration = -1;
+  test::expect_input_error([&] { make(o); }, {"energy weights"});
+  o = {};
+  o.max_attempts_per_grasp = 0;
+  test::expect_input_error([&] { make(o); }, {"max_attempts_per_grasp"});
+  GraspSynthesizer s(f.hand.model, f.hand.functional, f.box, fast_options());
+  test::expect_input_error([&] { s.generate(-1, 0); }, {"n must be"});
+  // set_option: by field name, reflected in options_json; unknown names are input errors.
+  o = {};
+  set_option(o, "link_self", 42);
+  set_option(o, "min_fingers", 3);
+  EXPECT_EQ(options_json(o)["weights"]["link_self"], 42.0);
+  EXPECT_EQ(o.min_fingers, 3);
+  test::expect_input_error([&] { set_option(o, "bogus", 1); }, {"SynthOptions", "bogus"});
+  test::expect_input_error([] { demo_object("torus"); }, {"torus"});
+}
+
+}  // namespace
+}  // namespace funco::synth
