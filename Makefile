@@ -61,7 +61,8 @@ TRAIN_DIR    ?= out/train/cpu
 EPOCHS       ?= 30
 train: build
 	$(FUNCO) --cache $(CACHE) $(if $(DATA),--data $(DATA),) --jobs 1 train --config cpu --grasps $(TRAIN_GRASPS) --out $(TRAIN_DIR) --epochs $(EPOCHS)
-	cp $(TRAIN_DIR)/last.ckpt models/checkpoints/funco_cpu.ckpt
+	$(FUNCO) train --out $(TRAIN_DIR) --export models/checkpoints/funco_cpu.ckpt
+	cp $(TRAIN_DIR)/loss.csv models/checkpoints/funco_cpu.loss.csv
 
 # make generate HAND=leaphand OBJECT=ycb+lemon [N=20]
 HAND   ?= allegro

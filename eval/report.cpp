@@ -157,7 +157,11 @@ std::vector<ResultRecord> load_results(const fs::path& path) {
     rec.sim.failure = str(r, "failure", w, false);
     if (r.contains("displacement_m") && !r["displacement_m"].is_null())
       rec.sim.displacement = num(r["displacement_m"], w + ".displacement_m");
-    if (r.contains("final_position_m") && !r["final_position_m"].is_null())
+    // A failed (NaN) simulation writes null or [null, null, null]: the position stays NaN.
+    auto all_null = [](const nlohmann::json& a) {
+      return a.is_null() || (a.is_array() && std::all_of(a.begin(), a.end(), [](const nlohmann::json& v) { return v.is_null(); }));
+    };
+    if (r.contains("final_position_m") && !all_null(r["final_position_m"]))
       rec.sim.final_position = vec(r["final_position_m"], w + ".final_position_m", 3);
     if (r.contains("links_in_contact") && r["links_in_contact"].is_number_integer())
       rec.sim.links_in_contact = r["links_in_contact"].get<int>();

@@ -39,4 +39,14 @@ ObjectInput make_object_input(const nn::VqVae& vqvae, const Tensor& cloud, doubl
   return o;
 }
 
+Tensor sphere_cloud(int64_t n, float r) {
+  Tensor t({n, 3});
+  for (int64_t i = 0; i < n; ++i) {
+    double z = 1 - 2 * (i + 0.5) / double(n), rho = std::sqrt(1 - z * z), phi = 2.399963 * double(i);
+    t.data()[i * 3] = float(r * rho * std::cos(phi)), t.data()[i * 3 + 1] = float(r * rho * std::sin(phi));
+    t.data()[i * 3 + 2] = float(r * z);
+  }
+  return t;
+}
+
 }  // namespace funco::model

@@ -9,6 +9,8 @@ namespace funco::model {
 
 // The `points` (of `n` in cloud) evenly strided rows of a row-major N×3 float cloud → Tensor [points, 3].
 Tensor strided_cloud(const std::vector<float>& xyz, int64_t points);
+// n Fibonacci points on a sphere of radius r about the origin (a stand-in object for tests and timing).
+Tensor sphere_cloud(int64_t n, float r);
 
 // Encodes `cloud` [N, 3] (object frame, m). object_scale: the scale the grasp state is normalised by
 // (ObjectModel::scale = bounding radius about the origin). sdf may be null (generation needs none).

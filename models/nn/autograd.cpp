@@ -98,4 +98,15 @@ void Var::backward(const Tensor& seed) const {
   }
 }
 
+Var make_field_result(const char* op, Tensor value, const Var& points, Tensor dout) {
+  const int64_t n = value.numel();
+  return make_result(op, value, {points}, [dout, n](Node& nd, const Tensor& g0) {
+    Tensor gc = g0.contiguous();
+    Tensor gp = Tensor::empty(dout.shape());
+    for (int64_t i = 0; i < n; ++i)
+      for (int a = 0; a < 3; ++a) gp.data()[3 * i + a] = gc.data()[i] * dout.data()[3 * i + a];
+    nd.acc(0, gp);
+  });
+}
+
 }  // namespace funco::nn

@@ -74,4 +74,8 @@ class Var {
 Var make_result(const char* op, Tensor value, std::vector<Var> inputs,
                 std::function<void(Node& self, const Tensor& gout)> backward);
 
+// The result of a scalar field sampled at points [..., 3] (out [...]) whose spatial gradient dout [..., 3] was
+// computed in the forward pass: the backward pass scales dout by the incoming gradient.
+Var make_field_result(const char* op, Tensor value, const Var& points, Tensor dout);
+
 }  // namespace funco::nn

@@ -293,13 +293,7 @@ Var grid_sample(const Grid3& grid, const Var& points) {
     dout.data()[3 * i + 1] = dy * inv * inside[1];
     dout.data()[3 * i + 2] = dz * inv * inside[2];
   }
-  return make_result("grid_sample", out, {points}, [dout, n](Node& nd, const Tensor& g0) {
-    Tensor gc = g0.contiguous();
-    Tensor gp = Tensor::empty(dout.shape());
-    for (int64_t i = 0; i < n; ++i)
-      for (int a = 0; a < 3; ++a) gp.data()[3 * i + a] = gc.data()[i] * dout.data()[3 * i + a];
-    nd.acc(0, gp);
-  });
+  return make_field_result("grid_sample", out, points, dout);
 }
 
 }  // namespace funco::nn

@@ -78,13 +78,7 @@ Var sdf_lookup(const Var& points, const std::vector<SdfView>& grids) {
     const SdfView& g = grids.size() == 1 ? grids[0] : grids[size_t(i / per)];
     out.data()[i] = lookup(g, P.data() + 3 * i, dout.data() + 3 * i);
   }
-  return make_result("sdf_lookup", out, {points}, [dout, n](Node& nd, const Tensor& g0) {
-    Tensor gc = g0.contiguous();
-    Tensor gp = Tensor::empty(dout.shape());
-    for (int64_t i = 0; i < n; ++i)
-      for (int a = 0; a < 3; ++a) gp.data()[3 * i + a] = gc.data()[i] * dout.data()[3 * i + a];
-    nd.acc(0, gp);
-  });
+  return make_field_result("sdf_lookup", out, points, dout);
 }
 
 }  // namespace funco::nn

@@ -82,16 +82,6 @@ double gemm_peak() {
   return best;
 }
 
-// Sphere cloud (radius 5 cm, Fibonacci points) as a stand-in object: timing does not depend on the shape.
-nn::Tensor sphere_cloud(int64_t n, float r) {
-  nn::Tensor t({n, 3});
-  for (int64_t i = 0; i < n; ++i) {
-    double z = 1 - 2 * (i + 0.5) / double(n), rho = std::sqrt(1 - z * z), phi = 2.399963 * double(i);
-    t.data()[i * 3] = float(r * rho * std::cos(phi)), t.data()[i * 3 + 1] = float(r * rho * std::sin(phi));
-    t.data()[i * 3 + 2] = float(r * z);
-  }
-  return t;
-}
 
 std::vector<BenchResult> bench_generate(const Globals& g) {
   nn::set_num_threads(g.jobs);
@@ -104,7 +94,7 @@ std::vector<BenchResult> bench_generate(const Globals& g) {
   LoadedHand hand = load_hand(data, hand_name);
   HandTensors tensors = make_hand_tensors(hand.model, hand.functional);
   nn::VqVae vq(nn::VqVaeConfig{});
-  nn::Tensor cloud = sphere_cloud(vq.config().num_points, 0.05f);
+  nn::Tensor cloud = model::sphere_cloud(vq.config().num_points, 0.05f);
   const double target = 0.16;  // s per grasp, the paper's figure (batch 1, after warm-up)
   for (const char* cname : {"cpu", "paper"}) {
     model::FuncoConfig cfg = model::FuncoConfig::resolve(cname);

@@ -3,6 +3,7 @@
 #include <sstream>
 
 #include "datasets/grasps/text_io.hpp"
+#include "models/funco/checkpoint.hpp"
 #include "pipeline/cli/command.hpp"
 #include "pipeline/core/error.hpp"
 #include "stages/train.hpp"
@@ -40,7 +41,16 @@ Registrar train_cmd("train", "train the FunCo model: --config cpu|paper|tiny|FIL
   sub.add_option("--objects", objects, "with --make-seeds: comma-separated objects (dataset+name)");
   sub.add_option("--per-object", per_object, "with --make-seeds: grasps per hand and object");
   sub.add_flag("--simulate", simulate, "with --make-seeds: keep only grasps that pass the simulator");
+  static std::string export_to;
+  sub.add_option("--export", export_to, "instead of training: write --out DIR's last.ckpt without optimiser state to FILE");
   sub.callback([&g] {
+    if (!export_to.empty()) {
+      if (out.empty()) throw InputError("--export: give the run directory with --out DIR");
+      auto ck = model::load_funco_checkpoint(std::filesystem::path(out) / "last.ckpt");
+      model::save_funco_checkpoint(export_to, *ck.model, *ck.vqvae, nullptr, ck.meta);
+      emit(g, {{"exported", export_to}, {"bytes", std::filesystem::file_size(export_to)}}, "wrote " + export_to + "\n");
+      return;
+    }
     if (!seeds_out.empty()) {
       SeedGraspOptions so;
       so.hands = split_list(hands), so.objects = split_list(objects);

@@ -17,15 +17,6 @@ namespace fixture = funco::model::fixture;
 
 namespace {
 
-nn::Tensor sphere_cloud(int64_t n, float r) {
-  nn::Tensor t({n, 3});
-  for (int64_t i = 0; i < n; ++i) {
-    double z = 1 - 2 * (i + 0.5) / double(n), rho = std::sqrt(1 - z * z), phi = 2.399963 * double(i);
-    t.data()[i * 3] = float(r * rho * std::cos(phi)), t.data()[i * 3 + 1] = float(r * rho * std::sin(phi));
-    t.data()[i * 3 + 2] = float(r * z);
-  }
-  return t;
-}
 
 // Positions of every part's frame origin for (T, q).
 std::vector<Eigen::Vector3d> part_origins(const LoadedHand& h, const Pose& T, const Eigen::VectorXd& q) {
