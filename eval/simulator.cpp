@@ -264,13 +264,9 @@ GraspSimulator::GraspSimulator(const HandModel& model, const FunctionalHand& fun
   }
   // Contact samples: ceil(area / spacing^2) per link (clamped), on the collision mesh (visual if none).
   for (size_t li = 0; li < L; ++li) {
-    const Link& link = model_.links[li];
-    bool col = !link.collision.empty();
-    const TriMesh& mesh = col ? link.collision : link.visual;
-    if (mesh.empty()) continue;
-    int n = int(std::ceil(mesh.area() / (opt_.sample_spacing * opt_.sample_spacing)));
-    n = std::clamp(n, opt_.min_samples_per_link, opt_.max_samples_per_link);
-    auto samples = sample_surface(model_, n, opt_.sample_seed + 7919 * li, col, {int(li)});
+    auto samples = link_contact_samples(model_, int(li), opt_.sample_spacing, opt_.min_samples_per_link,
+                                        opt_.max_samples_per_link, opt_.sample_seed);
+    if (samples.empty()) continue;
     auto& bd = I.bodies[I.body_of_link[li]];
     for (auto& s : samples) {
       I.link_samples[li].push_back(s.p);

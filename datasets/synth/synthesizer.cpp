@@ -94,13 +94,8 @@ GraspSynthesizer::GraspSynthesizer(const HandModel& m, const FunctionalHand& fh,
   // Hand samples: the simulator's rule (collision mesh, else visual; ceil(area / spacing²) clamped).
   std::vector<SurfaceSample> samples;
   for (size_t li = 0; li < L; ++li) {
-    const Link& link = m.links[li];
-    bool col = !link.collision.empty();
-    const TriMesh& mesh = col ? link.collision : link.visual;
-    if (mesh.empty()) continue;
-    int n = int(std::ceil(mesh.area() / (opt_.sample_spacing * opt_.sample_spacing)));
-    n = std::clamp(n, opt_.min_samples_per_link, opt_.max_samples_per_link);
-    auto s = sample_surface(m, n, opt_.sample_seed + 7919 * li, col, {int(li)});
+    auto s = link_contact_samples(m, int(li), opt_.sample_spacing, opt_.min_samples_per_link, opt_.max_samples_per_link,
+                                  opt_.sample_seed);
     samples.insert(samples.end(), s.begin(), s.end());
   }
   // Denser samples for the final penetration check (the coarse set misses edges poking between samples).

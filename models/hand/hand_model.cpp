@@ -136,4 +136,15 @@ std::vector<SurfaceSample> sample_surface(const HandModel& m, int n, uint64_t se
   return out;
 }
 
+std::vector<SurfaceSample> link_contact_samples(const HandModel& m, int link, double spacing, int min_n, int max_n,
+                                                uint64_t seed) {
+  const Link& l = m.links[size_t(link)];
+  const bool col = !l.collision.empty();
+  const TriMesh& mesh = col ? l.collision : l.visual;
+  if (mesh.empty()) return {};
+  int n = int(std::ceil(mesh.area() / (spacing * spacing)));
+  n = std::clamp(n, min_n, max_n);
+  return sample_surface(m, n, seed + 7919 * uint64_t(link), col, {link});
+}
+
 }  // namespace funco

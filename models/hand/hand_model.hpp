@@ -86,6 +86,12 @@ struct SurfaceSample {
 std::vector<SurfaceSample> sample_surface(const HandModel& m, int n, uint64_t seed, bool collision = false,
                                           const std::vector<int>& links = {});
 
+// The contact samples of one link, shared by the simulator and the synthesiser so both see the same points:
+// ceil(area / spacing²) samples clamped to [min_n, max_n], on the collision mesh (the visual one if there is none),
+// seeded per link; empty for a link without geometry.
+std::vector<SurfaceSample> link_contact_samples(const HandModel& m, int link, double spacing, int min_n, int max_n,
+                                                uint64_t seed);
+
 // Uniform double in [0,1) from a 64-bit engine, identical on every standard library.
 inline double uniform01(std::mt19937_64& rng) { return double(rng() >> 11) * 0x1.0p-53; }
 

@@ -27,6 +27,9 @@ std::vector<std::string> chosen_hands(const std::vector<std::string>& hands, boo
 }
 
 fs::path data_for(const Globals& g, const std::vector<std::string>& hands) {
+  // A missing annotation is the clearer error, so it is reported before a missing data folder.
+  for (const auto& h : hands)
+    if (h != "parametric" && !fs::exists(annotation_path(h))) fail_input(h, "file not found");
   bool only_builtin = std::all_of(hands.begin(), hands.end(), [](auto& h) { return h == "parametric"; });
   return only_builtin ? g.optional_data_dir() : g.data_dir();
 }

@@ -28,6 +28,7 @@ Registrar reg("objects", "build and check object models (repair, mass, samples, 
   sub.add_option("--samples", o.samples, "surface samples per object")->check(CLI::Range(size_t(1), size_t(1) << 24));
   sub.add_flag("--force", o.force, "rebuild even when the cache is fresh");
   sub.callback([&g] {
+    for (const auto& n : o.names) object::mesh_path({}, n);  // a malformed name is reported before a missing data folder
     const auto data = g.data_dir();
     std::vector<object::ObjectEntry> entries;
     if (o.names.empty()) entries = object::read_split(data);
