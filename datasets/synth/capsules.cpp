@@ -39,22 +39,12 @@ std::vector<Capsule> fit_capsules(const HandModel& m) {
 
 std::vector<std::pair<int, int>> capsule_pairs(const HandModel& m, const std::vector<Capsule>& caps,
                                                const std::vector<Eigen::VectorXd>& refs) {
-  auto ancestor = [&](int x, int y) {  // x is y or an ancestor of y
-    for (; y >= 0; y = m.links[size_t(y)].parent)
-      if (y == x) return true;
-    return false;
-  };
-  std::vector<std::vector<Pose>> poses;
-  for (auto& q : refs) {
-    FkWorkspace ws(m);
-    forward_kinematics(m, Pose::identity(), m.clamp(q), ws);
-    poses.push_back(ws.link);
-  }
+  const auto poses = link_poses_at(m, refs);
   std::vector<std::pair<int, int>> out;
   for (size_t i = 0; i < caps.size(); ++i)
     for (size_t j = i + 1; j < caps.size(); ++j) {
       const Capsule &A = caps[i], &B = caps[j];
-      if (ancestor(A.link, B.link) || ancestor(B.link, A.link)) continue;
+      if (on_one_chain(m, A.link, B.link)) continue;
       bool apart = true;
       for (auto& P : poses) {
         const Pose &Pa = P[size_t(A.link)], &Pb = P[size_t(B.link)];

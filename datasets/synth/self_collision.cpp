@@ -32,22 +32,12 @@ SelfCollision::SelfCollision(const HandModel& m, const std::vector<Eigen::Vector
     for (auto& v : mesh.V) g->radius = std::max(g->radius, (v - g->centre).norm());
     geom_[li] = std::move(g);
   }
-  auto ancestor = [&](int x, int y) {  // x is y or an ancestor of y
-    for (; y >= 0; y = m.links[size_t(y)].parent)
-      if (y == x) return true;
-    return false;
-  };
-  std::vector<std::vector<Pose>> ref_poses;
-  for (auto& q : refs) {
-    FkWorkspace ws(m);
-    forward_kinematics(m, Pose::identity(), m.clamp(q), ws);
-    ref_poses.push_back(ws.link);
-  }
+  const auto ref_poses = link_poses_at(m, refs);
   for (size_t a = 0; a < L; ++a)
     for (size_t b = a + 1; b < L; ++b) {
       if (!geom_[a] || !geom_[b]) continue;
       // Only links on different branches (finger vs finger): along one chain the meshes meet at every joint.
-      if (ancestor(int(a), int(b)) || ancestor(int(b), int(a))) continue;
+      if (on_one_chain(m, int(a), int(b))) continue;
       bool overlaps = false;
       for (auto& P : ref_poses) overlaps = overlaps || pair_collides(int(a), int(b), P);
       if (!overlaps) pairs_.emplace_back(int(a), int(b));

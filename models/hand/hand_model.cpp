@@ -147,4 +147,23 @@ std::vector<SurfaceSample> link_contact_samples(const HandModel& m, int link, do
   return sample_surface(m, n, seed + 7919 * uint64_t(link), col, {link});
 }
 
+std::vector<std::vector<Pose>> link_poses_at(const HandModel& m, const std::vector<Eigen::VectorXd>& configs) {
+  std::vector<std::vector<Pose>> out;
+  FkWorkspace ws(m);
+  for (const auto& q : configs) {
+    forward_kinematics(m, Pose::identity(), m.clamp(q), ws);
+    out.push_back(ws.link);
+  }
+  return out;
+}
+
+bool on_one_chain(const HandModel& m, int a, int b) {
+  auto ancestor = [&](int x, int y) {  // x is y or an ancestor of y
+    for (; y >= 0; y = m.links[size_t(y)].parent)
+      if (y == x) return true;
+    return false;
+  };
+  return ancestor(a, b) || ancestor(b, a);
+}
+
 }  // namespace funco

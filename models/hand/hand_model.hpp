@@ -70,6 +70,10 @@ struct FkWorkspace {
 };
 
 void forward_kinematics(const HandModel& m, const Pose& T_w, const Eigen::VectorXd& q, FkWorkspace& ws);
+// Link poses (wrist frame) at each configuration, clamped to the limits: setup work, allocates.
+std::vector<std::vector<Pose>> link_poses_at(const HandModel& m, const std::vector<Eigen::VectorXd>& configs);
+// True when a and b lie on one kinematic chain (one is the other or its ancestor): their meshes meet at joints.
+bool on_one_chain(const HandModel& m, int a, int b);
 
 // Jacobian of a world point x rigidly attached to `link`, w.r.t. (wrist translation δt, wrist rotation δω
 // as a world-frame rotation vector about the world origin, q): J is 3 x (6 + D), overwritten.

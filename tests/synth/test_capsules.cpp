@@ -9,6 +9,7 @@
 #include "datasets/synth/capsules.hpp"
 #include "datasets/synth/demo_object.hpp"
 #include "datasets/synth/synthesizer.hpp"
+#include "tests/synth/energy_check.hpp"
 
 namespace funco::synth {
 namespace {
@@ -72,7 +73,6 @@ TEST(Capsules, LinkTermGradientMatchesFiniteDifferences) {
   auto ws = E.workspace();
   auto recs = syn.generate(2, 3);
   ASSERT_FALSE(recs.empty());
-  const int N = E.dims();
   for (auto& rec : recs) {
     Pose T = Pose::from(rec.T_w);
     Eigen::VectorXd q = rec.q;
@@ -80,19 +80,7 @@ TEST(Capsules, LinkTermGradientMatchesFiniteDifferences) {
     ASSERT_GT(ws.terms.link_self, 0);
     EXPECT_NEAR(0.5 * ws.r.head(ws.rows).squaredNorm(), e0, 1e-9 * std::max(1.0, e0));
     Eigen::VectorXd grad = ws.J.topRows(ws.rows).transpose() * ws.r.head(ws.rows);
-    const double hh = 1e-7;
-    Eigen::VectorXd fd(N);
-    for (int k = 0; k < N; ++k) {
-      Eigen::VectorXd d = Eigen::VectorXd::Zero(N);
-      d[k] = hh;
-      Pose Tp = T, Tm = T;
-      Eigen::VectorXd qp = q, qm = q;
-      apply_step(d, Tp, qp);
-      apply_step(-d, Tm, qm);
-      fd[k] = (E.evaluate(Tp, qp, ws, false) - E.evaluate(Tm, qm, ws, false)) / (2 * hh);
-    }
-    double scale = std::max(1.0, grad.cwiseAbs().maxCoeff());
-    EXPECT_LT((grad - fd).cwiseAbs().maxCoeff(), 2e-3 * scale) << "analytic " << grad.transpose() << "\nfd " << fd.transpose();
+    funco::test::expect_energy_gradient(E, T, q, ws, grad);
   }
 }
 

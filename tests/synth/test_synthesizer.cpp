@@ -7,6 +7,7 @@
 #include "datasets/hand/hand_registry.hpp"
 #include "datasets/synth/demo_object.hpp"
 #include "datasets/synth/synthesizer.hpp"
+#include "tests/synth/energy_check.hpp"
 #include "tests/support/support.hpp"
 
 namespace funco::synth {
@@ -34,7 +35,6 @@ TEST(SynthEnergy, GradientMatchesFiniteDifferences) {
   ASSERT_FALSE(recs.empty());
   const GraspEnergy& E = syn.energy();
   auto ws = E.workspace();
-  const int N = E.dims();
   int checked = 0;
   for (auto& rec : recs) {
     for (double push : {0.0, 0.004}) {  // as synthesised, and pushed 4 mm into the object (penetration active)
@@ -45,21 +45,11 @@ TEST(SynthEnergy, GradientMatchesFiniteDifferences) {
       double e0 = E.evaluate(T, q, ws, true);
       Eigen::VectorXd grad = ws.J.topRows(ws.rows).transpose() * ws.r.head(ws.rows);
       EXPECT_NEAR(0.5 * ws.r.head(ws.rows).squaredNorm(), e0, 1e-9 * std::max(1.0, e0));
-      if (push > 0) EXPECT_GT(ws.terms.penetration, 0);
-      EXPECT_GT(ws.terms.limit, 0);
-      const double h = 1e-7;
-      Eigen::VectorXd fd(N);
-      for (int k = 0; k < N; ++k) {
-        Eigen::VectorXd d = Eigen::VectorXd::Zero(N);
-        d[k] = h;
-        Pose Tp = T, Tm = T;
-        Eigen::VectorXd qp = q, qm = q;
-        apply_step(d, Tp, qp);
-        apply_step(-d, Tm, qm);
-        fd[k] = (E.evaluate(Tp, qp, ws, false) - E.evaluate(Tm, qm, ws, false)) / (2 * h);
+      if (push > 0) {
+        EXPECT_GT(ws.terms.penetration, 0);
       }
-      double scale = std::max(1.0, grad.cwiseAbs().maxCoeff());
-      EXPECT_LT((grad - fd).cwiseAbs().maxCoeff(), 2e-3 * scale) << "analytic " << grad.transpose() << "\nfd " << fd.transpose();
+      EXPECT_GT(ws.terms.limit, 0);
+      funco::test::expect_energy_gradient(E, T, q, ws, grad);
       ++checked;
     }
   }
