@@ -1,5 +1,6 @@
 #include "eval/simulator.hpp"
 
+#include <cstring>
 #include <dlfcn.h>
 #include <time.h>
 
@@ -113,6 +114,13 @@ struct GraspSimulator::Impl {
 
 namespace {
 
+// Simbody's Transform and SpatialVec are plain arrays of doubles (12 and 6) without padding.
+template <class T>
+bool same_bits(const T& a, const T& b) {
+  static_assert(sizeof(T) == 12 * sizeof(double) || sizeof(T) == 6 * sizeof(double));
+  return std::memcmp(&a, &b, sizeof(T)) == 0;
+}
+
 // Point-vs-SDF penalty contact between every hand body and the object, plus the disturbance force.
 class ContactForce : public SimTK::Force::Custom::Implementation {
  public:
@@ -131,54 +139,73 @@ class ContactForce : public SimTK::Force::Custom::Implementation {
 
   void calcForce(const SimTK::State& s, SimTK::Vector_<SimTK::SpatialVec>& bodyForces, SimTK::Vector_<Vec3>&,
                  SimTK::Vector&) const override {
-    if (expired_ || thread_cpu_seconds() > deadline_) {
+    // The thread clock is a system call: read it on every 64th evaluation only.
+    if (expired_ || ((++calls_ & 63) == 0 && thread_cpu_seconds() > deadline_)) {
       expired_ = true;
       return;
     }
     const SimTK::Transform& X_GO = obj_.getBodyTransform(s);
     const SimTK::SpatialVec& V_GO = obj_.getBodyVelocity(s);
-    const SimTK::Rotation& R_GO = X_GO.R();
-    const Vec3 p_O = X_GO.p();
     const SimTK::MobilizedBodyIndex oi = obj_.getMobilizedBodyIndex();
+    // CPodes' finite-difference Jacobian perturbs one state per evaluation: a body whose pose and velocity (and
+    // the object's) are bit-identical to the previous evaluation gets the same force, so it is reused.
+    const bool object_same = same_bits(X_GO, X_GO_) && same_bits(V_GO, V_GO_);
+    X_GO_ = X_GO, V_GO_ = V_GO;
+    if (cache_.size() != impl_.bodies.size()) cache_.assign(impl_.bodies.size(), BodyForce{});
     for (size_t b = 0; b < impl_.bodies.size(); ++b) {
-      const auto& bd = impl_.bodies[b];
-      if (bd.samples.empty()) continue;
+      if (impl_.bodies[b].samples.empty()) continue;
       const SimTK::Transform& X_GB = mob_[b].getBodyTransform(s);
-      const Vec3 c_G = X_GB * bd.centre - p_O;
-      if (c_G.norm() > bd.radius + shape_radius_) continue;  // broad phase: bounding balls
-      if (box_distance(~R_GO * c_G) > bd.radius) continue;   // body ball clear of the inside box
       const SimTK::SpatialVec& V_GB = mob_[b].getBodyVelocity(s);
-      const SimTK::MobilizedBodyIndex bi = mob_[b].getMobilizedBodyIndex();
-      for (const Vec3& pB : bd.samples) {
-        Vec3 rB_G = X_GB.R() * pB;
-        Vec3 x_G = X_GB.p() + rB_G;
-        Vec3 rO_G = x_G - p_O;
-        Vec3 x_O = ~R_GO * rO_G;
-        // Exact culls (sdf >= 0 there, i.e. no force): outside the inside box, then the shape's own fast path.
-        if (!(x_O[0] >= box_lo_[0] && x_O[0] <= box_hi_[0] && x_O[1] >= box_lo_[1] && x_O[1] <= box_hi_[1] &&
-              x_O[2] >= box_lo_[2] && x_O[2] <= box_hi_[2]) && x_O.isFinite())
-          continue;
-        Eigen::Vector3d g;
-        double d;
-        if (!shape_.sdf_if_inside(Eigen::Vector3d(x_O[0], x_O[1], x_O[2]), d, g)) continue;
-        if (!(d < 0)) continue;
-        Vec3 n = R_GO * Vec3(g.x(), g.y(), g.z());
-        Vec3 v = (V_GB[1] + V_GB[0] % rB_G) - (V_GO[1] + V_GO[0] % rO_G);
-        double vn = SimTK::dot(v, n);  // > 0: separating
-        double fn = opt_.contact_stiffness * (-d) * (1 - opt_.contact_dissipation * vn);
-        if (fn <= 0) continue;
-        Vec3 vt = v - vn * n;
-        double vt2 = SimTK::dot(vt, vt);
-        Vec3 F = fn * n - (opt_.friction * fn / std::sqrt(vt2 + opt_.slip_velocity * opt_.slip_velocity)) * vt;
-        bodyForces[bi] += SimTK::SpatialVec(rB_G % F, F);
-        bodyForces[oi] -= SimTK::SpatialVec(rO_G % F, F);
+      BodyForce& c = cache_[b];
+      if (!(opt_.reuse_body_forces && object_same && c.valid && same_bits(X_GB, c.X_GB) && same_bits(V_GB, c.V_GB))) {
+        c.X_GB = X_GB, c.V_GB = V_GB, c.valid = true;
+        body_contact(impl_.bodies[b], X_GB, V_GB, X_GO, V_GO, c.on_body, c.on_object);
       }
+      bodyForces[mob_[b].getMobilizedBodyIndex()] += c.on_body;
+      bodyForces[oi] += c.on_object;
     }
-    if (disturbance_.normSqr() > 0) bodyForces[oi] += SimTK::SpatialVec((R_GO * com_) % disturbance_, disturbance_);
+    if (disturbance_.normSqr() > 0) bodyForces[oi] += SimTK::SpatialVec((X_GO.R() * com_) % disturbance_, disturbance_);
   }
   SimTK::Real calcPotentialEnergy(const SimTK::State&) const override { return 0; }
 
  private:
+  // Contact of one body's samples with the object: spatial forces (about each body's origin, in ground) on the
+  // body and on the object.
+  void body_contact(const GraspSimulator::Impl::BodyData& bd, const SimTK::Transform& X_GB, const SimTK::SpatialVec& V_GB,
+                    const SimTK::Transform& X_GO, const SimTK::SpatialVec& V_GO, SimTK::SpatialVec& on_body,
+                    SimTK::SpatialVec& on_object) const {
+    on_body = on_object = SimTK::SpatialVec(Vec3(0, 0, 0), Vec3(0, 0, 0));
+    const SimTK::Rotation& R_GO = X_GO.R();
+    const Vec3 p_O = X_GO.p();
+    const Vec3 c_G = X_GB * bd.centre - p_O;
+    if (c_G.norm() > bd.radius + shape_radius_) return;  // broad phase: bounding balls
+    if (box_distance(~R_GO * c_G) > bd.radius) return;   // body ball clear of the inside box
+    for (const Vec3& pB : bd.samples) {
+      Vec3 rB_G = X_GB.R() * pB;
+      Vec3 x_G = X_GB.p() + rB_G;
+      Vec3 rO_G = x_G - p_O;
+      Vec3 x_O = ~R_GO * rO_G;
+      // Exact culls (sdf >= 0 there, i.e. no force): outside the inside box, then the shape's own fast path.
+      if (!(x_O[0] >= box_lo_[0] && x_O[0] <= box_hi_[0] && x_O[1] >= box_lo_[1] && x_O[1] <= box_hi_[1] &&
+            x_O[2] >= box_lo_[2] && x_O[2] <= box_hi_[2]) && x_O.isFinite())
+        continue;
+      Eigen::Vector3d g;
+      double d;
+      if (!shape_.sdf_if_inside(Eigen::Vector3d(x_O[0], x_O[1], x_O[2]), d, g)) continue;
+      if (!(d < 0)) continue;
+      Vec3 n = R_GO * Vec3(g.x(), g.y(), g.z());
+      Vec3 v = (V_GB[1] + V_GB[0] % rB_G) - (V_GO[1] + V_GO[0] % rO_G);
+      double vn = SimTK::dot(v, n);  // > 0: separating
+      double fn = opt_.contact_stiffness * (-d) * (1 - opt_.contact_dissipation * vn);
+      if (fn <= 0) continue;
+      Vec3 vt = v - vn * n;
+      double vt2 = SimTK::dot(vt, vt);
+      Vec3 F = fn * n - (opt_.friction * fn / std::sqrt(vt2 + opt_.slip_velocity * opt_.slip_velocity)) * vt;
+      on_body += SimTK::SpatialVec(rB_G % F, F);
+      on_object -= SimTK::SpatialVec(rO_G % F, F);
+    }
+  }
+
   // Euclidean distance from p to the inside box (0 inside; NaN for a NaN point, which then is not culled).
   double box_distance(const Vec3& p) const {
     double s = 0;
@@ -200,7 +227,17 @@ class ContactForce : public SimTK::Force::Custom::Implementation {
   Vec3 box_lo_, box_hi_;  // ContactShape::inside_box, object frame
   Vec3 disturbance_{0, 0, 0};
   double deadline_ = INFINITY;
-  mutable bool expired_ = false;  // sticky: once the budget is spent the result is discarded anyway
+  mutable bool expired_ = false;
+  mutable unsigned calls_ = 0;
+  struct BodyForce {
+    bool valid = false;
+    SimTK::Transform X_GB;
+    SimTK::SpatialVec V_GB;
+    SimTK::SpatialVec on_body, on_object;
+  };
+  mutable std::vector<BodyForce> cache_;
+  mutable SimTK::Transform X_GO_;
+  mutable SimTK::SpatialVec V_GO_;  // sticky: once the budget is spent the result is discarded anyway
 };
 
 }  // namespace
@@ -366,6 +403,13 @@ SimResult GraspSimulator::simulate(const Pose& T_w, const Eigen::VectorXd& q) co
     bool pin = bd.type == JointType::Revolute;
     SimTK::Rotation align(SimTK::UnitVec3(to_vec3(bd.axis)), SimTK::CoordinateAxis(pin ? 2 : 0));
     SimTK::Transform X_PF = bd.X_parent_joint * SimTK::Transform(align), X_BM(align);
+    const JointRole& role = fh_.roles[size_t(bd.dof)];
+    if (opt_.weld_held_joints && (role.abduction || role.closing_sign == 0)) {
+      const double v = std::clamp(bd.mult * outer[bd.dof] + bd.offset, bd.lo, bd.hi);  // outer == q for them
+      const SimTK::Transform X_FM = pin ? SimTK::Transform(SimTK::Rotation(v, SimTK::ZAxis)) : SimTK::Transform(Vec3(v, 0, 0));
+      mob[b] = SimTK::MobilizedBody::Weld(mob[bd.parent_body], X_PF * X_FM, body, X_BM);
+      continue;
+    }
     if (pin) mob[b] = SimTK::MobilizedBody::Pin(mob[bd.parent_body], X_PF, body, X_BM);
     else mob[b] = SimTK::MobilizedBody::Slider(mob[bd.parent_body], X_PF, body, X_BM);
     // Mimic joints are position-controlled to the mimicked set-point (same gains), not rigidly coupled.
@@ -385,6 +429,7 @@ SimResult GraspSimulator::simulate(const Pose& T_w, const Eigen::VectorXd& q) co
   SimTK::State state = system.getDefaultState();
   for (size_t b = 1; b < I.bodies.size(); ++b) {
     const auto& bd = I.bodies[b];
+    if (mob[b].getNumQ(state) == 0) continue;  // welded
     mob[b].setOneQ(state, 0, std::clamp(bd.mult * outer[bd.dof] + bd.offset, bd.lo, bd.hi));
   }
 

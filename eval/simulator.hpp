@@ -19,7 +19,7 @@
 namespace funco::eval {
 
 // Bumped whenever a change can alter simulation outcomes; cached results (eval and grasps stages) key on it.
-constexpr int kSimulatorVersion = 2;
+constexpr int kSimulatorVersion = 3;
 
 struct SimOptions {
   // Protocol (DESIGN §9).
@@ -57,6 +57,13 @@ struct SimOptions {
   // farther from the wrist than the hand's reach + the object's size), its remaining free flight is computed in
   // closed form (COM) and by RK4 (torque-free rotation) instead of by CPodes. Same protocol, fewer steps.
   bool ballistic_exit = true;
+  // Joints that hold their value while the hand closes (abduction joints, joints moving no part; DESIGN §9) are
+  // welded at it instead of held by the stiff PD: each one removes two states from every finite-difference
+  // Jacobian column CPodes computes (about 20 % of the CPU; docs/simulation.md).
+  bool weld_held_joints = true;
+  // Reuse a body's contact force while its pose and velocity and the object's are bit-identical to the
+  // previous force evaluation (most of CPodes' Jacobian columns). Exact: results do not change.
+  bool reuse_body_forces = true;
 };
 
 struct SimResult {

@@ -102,7 +102,9 @@ GraspsStageResult run_grasps_stage(const fs::path& cache_root, const fs::path& d
       if (!opt.cached_only && int(s.survivors.size()) < target && s.candidates < opt.max_candidates) {
         p.ran = true;
         auto model = object_model(cache_root, data_dir, object);
-        synth::GraspSynthesizer synthesizer(h.model, h.functional, model, opt.synth);
+        synth::SynthOptions so = opt.synth;
+        so.jobs = opt.jobs;  // --jobs bounds synthesis as well as the filter
+        synth::GraspSynthesizer synthesizer(h.model, h.functional, model, so);
         Progress bar(hand + "/" + object + " grasps", size_t(target));
         bar.tick(std::min<size_t>(s.survivors.size(), size_t(target)));
         while (int(s.survivors.size()) < target && s.candidates < opt.max_candidates) {
@@ -146,7 +148,9 @@ std::vector<grasps::GraspRecord> synthesize_candidates(const fs::path& cache_roo
     LoadedHand h = load_hand(data_dir, hand);
     for (const auto& object : objects) {
       auto model = object_model(cache_root, data_dir, object);
-      synth::GraspSynthesizer synthesizer(h.model, h.functional, model, opt.synth);
+      synth::SynthOptions so = opt.synth;
+      so.jobs = opt.jobs;
+      synth::GraspSynthesizer synthesizer(h.model, h.functional, model, so);
       auto c = synthesizer.generate(n, hash64(hand + "." + object + "|baseline|" + std::to_string(opt.seed)));
       out.insert(out.end(), c.begin(), c.end());
       bar.tick();

@@ -10,6 +10,8 @@
 #include "datasets/grasps/text_io.hpp"
 #include "datasets/hand/hand_registry.hpp"
 #include "datasets/object/object_cache.hpp"
+#include "datasets/synth/synthesizer.hpp"
+#include "stages/simulate.hpp"
 #include "pipeline/core/io.hpp"
 #include "stages/eval.hpp"
 #include "eval/grasp_seed.hpp"
@@ -120,51 +122,70 @@ Registrar reg("eval", "simulate grasps with the D(R,O) protocol (Simbody): --gra
   });
 });
 
-// CPU seconds per 7 s protocol, per hand x shape (parametric always; real hands when data is present).
+// CPU seconds per 7 s protocol. With data: allegro, shadowhand and barrett on two YCB objects, synthesised
+// candidates in filter mode (the grasps stage's workload), each grasp also run with the held joints not welded
+// (the baseline, interleaved so that machine load hits both alike). Without data: the parametric hand on two
+// analytic shapes, approach seeds.
 std::vector<BenchResult> bench_eval(const Globals& g) {
   eval::pin_blas_threads();
   const double goal = 0.2;
-  std::vector<std::string> hands = {"parametric"};
   auto data = g.optional_data_dir();
-  if (!data.empty()) hands.insert(hands.end(), {"allegro", "shadowhand", "barrett"});
-  else std::fprintf(stderr, "bench eval: no data folder, parametric hand only\n");
+  struct Case {
+    std::string hand, object;
+  };
+  std::vector<Case> cases;
+  if (!data.empty()) {
+    for (const char* h : {"allegro", "shadowhand", "barrett"})
+      for (const char* o : {"ycb+mustard_bottle", "ycb+pear"}) cases.push_back({h, o});
+  } else {
+    std::fprintf(stderr, "bench eval: no data folder, parametric hand on analytic shapes only\n");
+    cases = {{"parametric", "shape+box"}, {"parametric", "shape+cylinder"}};
+  }
   std::vector<BenchResult> out;
-  double total_cpu = 0;
-  int total = 0, held = 0;
-  for (const auto& name : hands) {
-    LoadedHand h;
-    try {
-      h = load_hand(data, name);
-    } catch (const std::exception& e) {
-      std::fprintf(stderr, "bench eval: %s skipped (%s)\n", name.c_str(), e.what());
-      continue;
-    }
-    for (const char* shape : {"box", "cylinder"}) {
-      eval::GraspSimulator sim(h.model, h.functional, eval::make_demo_shape(shape));
-      std::vector<eval::GraspInput> grasps;
+  double total_cpu = 0, total_base = 0;
+  int total = 0, held = 0, agree = 0;
+  for (const auto& c : cases) {
+    LoadedHand h = load_hand(data, c.hand);
+    auto shape = object_shape(g.cache_dir(), data, c.object);
+    eval::SimOptions welded, unwelded;
+    welded.filter_mode = unwelded.filter_mode = true;
+    unwelded.weld_held_joints = false;
+    eval::GraspSimulator sim(h.model, h.functional, shape, welded), base(h.model, h.functional, shape, unwelded);
+    std::vector<eval::GraspInput> grasps;
+    if (data.empty()) {
       for (double off : {0.0, 0.01}) {
         eval::SeedOptions so;
         so.forward_offset = off;
         grasps.push_back(eval::approach_grasp(sim, so));
       }
-      sim.simulate(grasps[0].T_w, grasps[0].q);  // warm-up
-      double cpu = 0;
-      for (auto& gr : grasps) {
-        auto r = sim.simulate(gr.T_w, gr.q);
-        cpu += r.cpu_seconds;
-        held += r.success;
-        ++total;
-        std::fprintf(stderr, "bench eval: %s/%s %s, %.3f s CPU, %d samples\n", name.c_str(), shape,
-                     r.success ? "held" : r.failure.c_str(), r.cpu_seconds, sim.sample_count());
-      }
-      total_cpu += cpu;
-      double per = cpu / double(grasps.size());
-      out.push_back({"cpu per grasp (7 s simulated): " + name + "/" + shape, per, "s", goal, per / goal});
+    } else {
+      synth::SynthOptions so;
+      so.jobs = 1;
+      const object::ObjectModel model = object_model(g.cache_dir(), data, c.object);  // the synthesiser keeps a reference
+      synth::GraspSynthesizer syn(h.model, h.functional, model, so);
+      for (auto& r : syn.generate(6, 7)) grasps.push_back({Pose::from(r.T_w), r.q});
     }
+    if (grasps.empty()) continue;
+    sim.simulate(grasps[0].T_w, grasps[0].q);  // warm-up
+    double cpu = 0, cpu_base = 0;
+    for (auto& gr : grasps) {
+      auto r = sim.simulate(gr.T_w, gr.q);
+      auto rb = base.simulate(gr.T_w, gr.q);
+      cpu += r.cpu_seconds, cpu_base += rb.cpu_seconds;
+      held += r.success, agree += r.success == rb.success;
+      ++total;
+      std::fprintf(stderr, "bench eval: %s/%s %s, %.3f s CPU (unwelded %s, %.3f s)\n", c.hand.c_str(), c.object.c_str(),
+                   r.success ? "held" : r.failure.c_str(), r.cpu_seconds, rb.success ? "held" : rb.failure.c_str(), rb.cpu_seconds);
+    }
+    total_cpu += cpu, total_base += cpu_base;
+    const double n = double(grasps.size());
+    out.push_back({"cpu per grasp (7 s protocol): " + c.hand + "/" + c.object, cpu / n, "s", cpu_base / n, cpu / cpu_base});
   }
   if (total) {
-    out.push_back({"cpu per grasp, all", total_cpu / total, "s", goal, total_cpu / total / goal});
-    out.push_back({"seed grasps held", double(held) / total, "fraction", std::nullopt, std::nullopt});
+    out.push_back({"cpu per grasp, all (baseline: unwelded held joints)", total_cpu / total, "s", total_base / total, total_cpu / total_base});
+    out.push_back({"cpu per grasp, all vs the goal", total_cpu / total, "s", goal, total_cpu / total / goal});
+    out.push_back({"grasps held", double(held) / total, "fraction", std::nullopt, std::nullopt});
+    out.push_back({"same outcome as unwelded", double(agree) / total, "fraction", std::nullopt, std::nullopt});
   }
   return out;
 }

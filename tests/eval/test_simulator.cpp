@@ -94,6 +94,26 @@ TEST_F(CubeGrasp, PowerGraspOnCubeHoldsAndIsDeterministic) {
   EXPECT_FALSE(batch[1].success);
 }
 
+// Force reuse is exact; welding the held (abduction) joints instead of holding them by the stiff PD keeps the
+// outcome and moves the object by at most a few mm.
+TEST_F(CubeGrasp, ForceReuseIsExactAndWeldingHeldJointsKeepsTheOutcome) {
+  auto g = cube_grasp();
+  for (int d = 0; d < hand.model.dof(); ++d)
+    if (hand.functional.roles[d].abduction) g.q[d] = 0.3 * hand.model.upper[d];  // spread fingers: held off zero
+  SimOptions no_reuse, pd;
+  no_reuse.reuse_body_forces = false;
+  pd.weld_held_joints = false;
+  auto a = GraspSimulator(hand.model, hand.functional, cube).simulate(g.T_w, g.q);
+  auto b = GraspSimulator(hand.model, hand.functional, cube, no_reuse).simulate(g.T_w, g.q);
+  auto c = GraspSimulator(hand.model, hand.functional, cube, pd).simulate(g.T_w, g.q);
+  ASSERT_TRUE(a.success) << a.failure;
+  EXPECT_EQ(a.displacement, b.displacement);
+  EXPECT_EQ(a.final_position, b.final_position);
+  EXPECT_EQ(a.steps, b.steps);
+  EXPECT_TRUE(c.success) << c.failure;
+  EXPECT_LE((a.final_position - c.final_position).norm(), 3e-3);
+}
+
 TEST_F(CubeGrasp, SameHandFiveCentimetresAwayFails) {
   auto g = cube_grasp();
   g.T_w.t -= g.T_w.R.col(1) * 0.05;  // move the hand 5 cm back along the palm normal
