@@ -6,7 +6,7 @@ DATA  ?=
 CACHE ?= cache
 RUN   := $(FUNCO) --cache $(CACHE) $(if $(DATA),--data $(DATA),)
 
-.PHONY: all deps configure build test demo hands objects vqvae grasps grasps-stats seeds train generate targets eval report bench clean
+.PHONY: all deps configure build test demo hands objects vqvae grasps grasps-stats seeds baseline train generate targets eval report bench clean
 
 all: build
 
@@ -81,6 +81,18 @@ targets: build
 eval: build
 	@test -n "$(GRASPS)" || { echo "usage: make eval GRASPS=FILE [MODE=filter]"; exit 2; }
 	$(RUN) eval --grasps $(GRASPS) --mode $(MODE) --out $(basename $(GRASPS)).eval.json
+
+# The synthesiser as a baseline method (issue #6): BASELINE_N unfiltered candidates per hand x object for all
+# annotated hands, on the train and on the held-out objects, simulated (validate mode) and reported.
+BASELINE_N   ?= 5
+BASELINE_DIR ?= out/baseline
+baseline: build objects
+	@mkdir -p $(BASELINE_DIR)
+	$(RUN) grasps --candidates $(BASELINE_N) --hands all --split train --method synth-train --out $(BASELINE_DIR)/synth_train.csv
+	$(RUN) grasps --candidates $(BASELINE_N) --hands all --split validate --method synth-heldout --out $(BASELINE_DIR)/synth_heldout.csv
+	$(RUN) eval --grasps $(BASELINE_DIR)/synth_train.csv --out $(BASELINE_DIR)/synth_train.eval.json
+	$(RUN) eval --grasps $(BASELINE_DIR)/synth_heldout.csv --out $(BASELINE_DIR)/synth_heldout.eval.json
+	$(RUN) report --results $(BASELINE_DIR)/synth_train.eval.json $(BASELINE_DIR)/synth_heldout.eval.json --out $(BASELINE_DIR)/report --title "Synthesiser baseline (before filtering)"
 
 # make report RESULTS="a.eval.json b.eval.json" [REPORT=out/report]
 RESULTS ?=

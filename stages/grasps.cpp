@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <map>
 
+#include "datasets/grasps/text_io.hpp"
 #include "datasets/object/split.hpp"
 #include "eval/metrics.hpp"
 #include "datasets/hand/hand_registry.hpp"
@@ -68,6 +69,25 @@ PairState load_state(const StageCache& cache, const std::string& item, const nlo
   return s;
 }
 
+// Seeds `s` from a pair recorded in a resume set's manifest with the same key; false when there is none.
+bool resume_state(const grasps::GraspSet& set, const std::string& hand, const std::string& object,
+                  const nlohmann::json& key, PairState& s) {
+  const auto pairs = set.manifest.extra.find("pairs");
+  if (pairs == set.manifest.extra.end() || !pairs->is_array()) return false;
+  for (const auto& p : *pairs) {
+    if (p.value("hand", "") != hand || p.value("object", "") != object || p.value("key", nlohmann::json()) != key) continue;
+    PairState r;
+    r.rounds = p.at("rounds"), r.candidates = p.at("candidates"), r.attempts = p.value("attempts", 0);
+    r.synth_cpu = p.at("synth_cpu_s"), r.filter_cpu = p.at("filter_cpu_s");
+    for (const auto& g : set.records)
+      if (g.hand == hand && g.object == object) r.survivors.push_back(g);
+    if (int(r.survivors.size()) != p.at("survivors").get<int>()) return false;
+    s = std::move(r);
+    return true;
+  }
+  return false;
+}
+
 std::vector<std::string> default_objects(const fs::path& data_dir, const std::string& split) {
   std::vector<std::string> out;
   for (const auto& e : object::read_split(data_dir))
@@ -86,6 +106,8 @@ GraspsStageResult run_grasps_stage(const fs::path& cache_root, const fs::path& d
   StageCache cache(cache_root, "grasps", kStageVersion);
   const nlohmann::json synth_key = synth::options_json(opt.synth);
   GraspsStageResult res;
+  grasps::GraspSet resume;
+  if (!opt.resume_from.empty() && fs::exists(opt.resume_from)) resume = grasps::read_grasp_set(opt.resume_from);
   std::map<std::string, LoadedHand> loaded;
   for (const auto& hand : hands) loaded.emplace(hand, load_hand(data_dir, hand));
   // Object-major, so that an interrupted run has touched every hand.
@@ -99,6 +121,17 @@ GraspsStageResult run_grasps_stage(const fs::path& cache_root, const fs::path& d
                             {"simulator_version", eval::kSimulatorVersion}, {"seed", opt.seed}, {"round", opt.round}};
       PairState s = load_state(cache, item, key);
       PairProgress p{hand, object};
+      p.key = key;
+      auto commit = [&] {
+        grasps::GraspSetManifest m{"funco grasps", std::to_string(kStageVersion), {opt.seed}, {{"item", item}}};
+        write_grasp_set(cache.path(item, ".fgs"), s.survivors, m);
+        write_file_atomic(cache.path(item, ".json"), state_json(s).dump(1));
+        cache.commit(item, key, {cache.path(item, ".fgs"), cache.path(item, ".json")});
+      };
+      if (s.rounds == 0 && resume_state(resume, hand, object, key, s)) {
+        p.resumed = true;
+        commit();
+      }
       if (!opt.cached_only && int(s.survivors.size()) < target && s.candidates < opt.max_candidates) {
         p.ran = true;
         auto model = object_model(cache_root, data_dir, object);
@@ -121,21 +154,39 @@ GraspsStageResult run_grasps_stage(const fs::path& cache_root, const fs::path& d
           const size_t before = s.survivors.size();
           s.survivors.insert(s.survivors.end(), kept.begin(), kept.end());
           bar.tick(std::min<size_t>(s.survivors.size(), size_t(target)) - std::min<size_t>(before, size_t(target)));
-          // Commit after every round: an interruption loses at most one round.
-          grasps::GraspSetManifest m{"funco grasps", std::to_string(kStageVersion), {opt.seed}, {{"item", item}}};
-          write_grasp_set(cache.path(item, ".fgs"), s.survivors, m);
-          write_file_atomic(cache.path(item, ".json"), state_json(s).dump(1));
-          cache.commit(item, key, {cache.path(item, ".fgs"), cache.path(item, ".json")});
+          commit();  // after every round: an interruption loses at most one round
         }
         bar.finish();
       }
-      p.rounds = s.rounds, p.candidates = s.candidates, p.survivors = int(s.survivors.size());
+      p.rounds = s.rounds, p.candidates = s.candidates, p.attempts = s.attempts, p.survivors = int(s.survivors.size());
       p.synth_cpu = s.synth_cpu, p.filter_cpu = s.filter_cpu;
       res.pairs.push_back(p);
       res.survivors.insert(res.survivors.end(), s.survivors.begin(), s.survivors.end());
     }
   }
   return res;
+}
+
+nlohmann::json pairs_json(const GraspsStageResult& res) {
+  nlohmann::json pairs = nlohmann::json::array();
+  for (auto& p : res.pairs)
+    pairs.push_back({{"hand", p.hand}, {"object", p.object}, {"rounds", p.rounds}, {"candidates", p.candidates},
+                     {"attempts", p.attempts}, {"survivors", p.survivors}, {"synth_cpu_s", p.synth_cpu},
+                     {"filter_cpu_s", p.filter_cpu}, {"key", p.key}});
+  return pairs;
+}
+
+void write_stage_grasp_set(const fs::path& out, const GraspsStageResult& res, const GraspsStageOptions& opt) {
+  if (out.extension() != ".fgs") return grasps::write_grasps(out, res.survivors);
+  grasps::GraspSetManifest m;
+  m.generator = "funco grasps --build";
+  m.generator_version = "grasps stage " + std::to_string(kStageVersion) + ", synth " + std::to_string(synth::kSynthVersion) +
+                        ", simulator " + std::to_string(eval::kSimulatorVersion);
+  m.seeds = {opt.seed};
+  m.extra = {{"split", opt.split}, {"target", opt.target}, {"hand_target", opt.hand_target}, {"round", opt.round},
+             {"max_candidates", opt.max_candidates}, {"synth_options", synth::options_json(opt.synth)},
+             {"pairs", pairs_json(res)}};
+  grasps::write_grasp_set(out, res.survivors, m);
 }
 
 std::vector<grasps::GraspRecord> synthesize_candidates(const fs::path& cache_root, const fs::path& data_dir,

@@ -29,14 +29,20 @@ struct GraspsStageOptions {
   uint64_t seed = 1;
   int jobs = 0;
   bool cached_only = false;          // assemble what the cache holds, run nothing
+  // A grasp set written by this stage (e.g. the committed one): pairs missing from the cache whose key matches
+  // the one recorded in its manifest start from its survivors and counters, so a fresh clone continues a run
+  // instead of redoing it (the continuation is the same as an uninterrupted run). Empty: none.
+  std::filesystem::path resume_from;
   synth::SynthOptions synth;
 };
 
 struct PairProgress {
   std::string hand, object;
-  int rounds = 0, candidates = 0, survivors = 0;
+  int rounds = 0, candidates = 0, attempts = 0, survivors = 0;
   double synth_cpu = 0, filter_cpu = 0;  // CPU seconds
-  bool ran = false;                      // false: everything came from the cache
+  bool ran = false;                      // false: everything came from the cache (or the resume set)
+  bool resumed = false;                  // started from the resume set
+  nlohmann::json key;                    // what the pair's grasps depend on (recorded in the set's manifest)
 };
 
 struct GraspsStageResult {
@@ -46,6 +52,11 @@ struct GraspsStageResult {
 
 GraspsStageResult run_grasps_stage(const std::filesystem::path& cache_root, const std::filesystem::path& data_dir,
                                    const GraspsStageOptions& opt);
+
+// Writes the stage's survivors as a grasp set (.fgs) whose manifest records, per pair, the counters and the key
+// (what `resume_from` reads back); other extensions get the records only.
+void write_stage_grasp_set(const std::filesystem::path& out, const GraspsStageResult& res, const GraspsStageOptions& opt);
+nlohmann::json pairs_json(const GraspsStageResult& res);
 
 // Unfiltered candidates, n per hand x object (the synthesiser as a baseline method), deterministic per seed.
 std::vector<grasps::GraspRecord> synthesize_candidates(const std::filesystem::path& cache_root,

@@ -27,13 +27,14 @@ std::string stats_text(const nlohmann::json& s) {
 
 Registrar grasps_cmd("grasps", "training grasp set: synthesise + filter (--build), --filter a file, --stats", [](CLI::App& sub, Globals& g) {
   static GraspsStageOptions opt;
-  static bool build = false, stats = false;
+  static bool build = false, stats = false, no_resume = false;
   static int candidates = 0;
-  static std::string file, filter_file, out;
+  static std::string file, filter_file, out, method;
   static std::vector<std::string> hand_targets;
   sub.add_flag("--build", build, "synthesise and filter grasps per hand x object (resumes where it stopped)");
   sub.add_flag("--stats", stats, "counts per hand, split and object, and diversity");
   sub.add_option("--candidates", candidates, "write N unfiltered candidates per hand x object to --out (the synthesiser baseline)");
+  sub.add_option("--method", method, "with --candidates: the records' method label (default: synth), e.g. synth-heldout");
   sub.add_option("--file", file, "grasp file for --stats (default: the committed set)");
   sub.add_option("--filter", filter_file, "grasp file to filter with the simulator (.csv/.jsonl/.fgs/.pt)");
   sub.add_option("--out", out, "output grasp file (.fgs/.csv/.jsonl)");
@@ -45,6 +46,8 @@ Registrar grasps_cmd("grasps", "training grasp set: synthesise + filter (--build
   sub.add_option("--round", opt.round, "candidates per round (the unit of resumption)");
   sub.add_option("--max-candidates", opt.max_candidates, "candidates per hand x object at most");
   sub.add_option("--seed", opt.seed, "generation seed");
+  sub.add_option("--resume-from", opt.resume_from, "with --build: a set this stage wrote; pairs missing from the cache start from it (default: --out when it is .fgs)");
+  sub.add_flag("--no-resume", no_resume, "with --build: do not start pairs from --out");
   sub.add_flag("--cached", opt.cached_only, "with --build: assemble what the cache holds, synthesise nothing");
   sub.callback([&g] {
     if (int(build) + int(stats) + int(!filter_file.empty()) + int(candidates > 0) != 1)
@@ -62,6 +65,8 @@ Registrar grasps_cmd("grasps", "training grasp set: synthesise + filter (--build
     if (candidates > 0) {
       if (out.empty()) throw InputError("grasps --candidates: --out FILE is required");
       auto records = synthesize_candidates(g.cache_dir(), g.data_dir(), opt, candidates);
+      if (!method.empty())
+        for (auto& r : records) r.method = method;
       grasps::write_grasps(out, records);
       nlohmann::json j = grasp_set_stats(g.optional_data_dir(), records);
       j["out"] = out;
@@ -86,31 +91,24 @@ Registrar grasps_cmd("grasps", "training grasp set: synthesise + filter (--build
         throw InputError("--hand-target '" + ht + "': N is not a number");
       }
     }
+    // Continue from the set being rebuilt (e.g. the committed one in a fresh clone) unless told otherwise.
+    if (opt.resume_from.empty() && !no_resume && std::filesystem::path(out).extension() == ".fgs") opt.resume_from = out;
     auto res = run_grasps_stage(g.cache_dir(), g.data_dir(), opt);
-    nlohmann::json pairs = nlohmann::json::array();
     double synth_cpu = 0, filter_cpu = 0;
     int candidates = 0;
-    for (auto& p : res.pairs) {
-      pairs.push_back({{"hand", p.hand}, {"object", p.object}, {"rounds", p.rounds}, {"candidates", p.candidates},
-                       {"survivors", p.survivors}, {"synth_cpu_s", p.synth_cpu}, {"filter_cpu_s", p.filter_cpu}});
-      synth_cpu += p.synth_cpu, filter_cpu += p.filter_cpu, candidates += p.candidates;
-    }
+    for (auto& p : res.pairs) synth_cpu += p.synth_cpu, filter_cpu += p.filter_cpu, candidates += p.candidates;
     nlohmann::json j = grasp_set_stats(g.optional_data_dir(), res.survivors);
     j["candidates"] = candidates;
     j["synth_cpu_s"] = synth_cpu;
     j["filter_cpu_s"] = filter_cpu;
     if (!out.empty()) {
-      grasps::GraspSetManifest m;
-      m.generator = "funco grasps --build";
-      m.generator_version = "grasps stage 1, synth " + std::to_string(synth::kSynthVersion);
-      m.seeds = {opt.seed};
-      m.extra = {{"split", opt.split}, {"target", opt.target}, {"round", opt.round}, {"max_candidates", opt.max_candidates},
-                 {"synth_options", synth::options_json(opt.synth)}, {"pairs", pairs}};
-      if (std::filesystem::path(out).extension() == ".fgs") grasps::write_grasp_set(out, res.survivors, m);
-      else grasps::write_grasps(out, res.survivors);
+      write_stage_grasp_set(out, res, opt);
       j["out"] = out;
     }
-    j["pairs"] = pairs;
+    int resumed = 0;
+    for (auto& p : res.pairs) resumed += p.resumed;
+    j["resumed_pairs"] = resumed;
+    j["pairs"] = pairs_json(res);
     char line[160];
     std::snprintf(line, sizeof line, "%d candidates, synthesis %.0f CPU-s, filter %.0f CPU-s\n", candidates, synth_cpu, filter_cpu);
     emit(g, j, stats_text(j) + line);

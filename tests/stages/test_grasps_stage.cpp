@@ -61,6 +61,27 @@ TEST(GraspsStage, ResumesRoundByRoundAndRaisingTheTargetOnlyRunsTheMissingRounds
   }
 }
 
+// A fresh cache continues from a set the stage wrote (a fresh clone and the committed set): the pair starts from
+// the set's survivors and counters and ends as a run made in one go; a changed key is not resumed.
+TEST(GraspsStage, FreshCacheResumesFromAWrittenSet) {
+  auto first = run_grasps_stage(make_temp_dir("grasps_resume_a"), {}, box_options(1));
+  fs::path set = make_temp_dir("grasps_resume_set") / "set.fgs";
+  write_stage_grasp_set(set, first, box_options(1));
+  auto o = box_options(100);
+  o.resume_from = set;
+  auto resumed = run_grasps_stage(make_temp_dir("grasps_resume_b"), {}, o);
+  EXPECT_TRUE(resumed.pairs[0].resumed);
+  EXPECT_EQ(resumed.pairs[0].candidates, 12);
+  auto once = run_grasps_stage(make_temp_dir("grasps_resume_c"), {}, box_options(100));
+  ASSERT_EQ(resumed.survivors.size(), once.survivors.size());
+  for (size_t i = 0; i < once.survivors.size(); ++i) EXPECT_EQ(resumed.survivors[i].seed, once.survivors[i].seed);
+  EXPECT_EQ(resumed.pairs[0].synth_cpu > 0, true);
+  auto other = box_options(1);
+  other.seed = 6;  // another key
+  other.resume_from = set;
+  EXPECT_FALSE(run_grasps_stage(make_temp_dir("grasps_resume_d"), {}, other).pairs[0].resumed);
+}
+
 TEST(GraspsStage, DamagedPairCacheIsRebuilt) {
   fs::path cache = make_temp_dir("grasps_stage_damage");
   auto first = run_grasps_stage(cache, {}, box_options(1));
