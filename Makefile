@@ -6,7 +6,7 @@ DATA  ?=
 CACHE ?= cache
 RUN   := $(FUNCO) --cache $(CACHE) $(if $(DATA),--data $(DATA),)
 
-.PHONY: all deps configure build test demo hands objects vqvae grasps grasps-stats seeds baseline train generate targets eval report bench clean
+.PHONY: all deps configure build test demo hands objects vqvae grasps grasps-stats seeds baseline model-eval train generate targets eval report bench clean
 
 all: build
 
@@ -93,6 +93,17 @@ baseline: build objects
 	$(RUN) eval --grasps $(BASELINE_DIR)/synth_train.csv --out $(BASELINE_DIR)/synth_train.eval.json
 	$(RUN) eval --grasps $(BASELINE_DIR)/synth_heldout.csv --out $(BASELINE_DIR)/synth_heldout.eval.json
 	$(RUN) report --results $(BASELINE_DIR)/synth_train.eval.json $(BASELINE_DIR)/synth_heldout.eval.json --out $(BASELINE_DIR)/report --title "Synthesiser baseline (before filtering)"
+
+# The checkpoint on every annotated hand x held-out object (issue #7), EVAL_N grasps per pair, simulated and
+# reported next to the synthesiser's held-out row when `make baseline` has run.
+EVAL_N   ?= 100
+EVAL_DIR ?= out/model_eval
+CKPT     ?= models/checkpoints/funco_cpu.ckpt
+model-eval: build objects
+	@mkdir -p $(EVAL_DIR)
+	$(RUN) generate --hands all --split validate --n $(EVAL_N) --ckpt $(CKPT) --method funco-cpu --out $(EVAL_DIR)/funco.csv
+	$(RUN) eval --grasps $(EVAL_DIR)/funco.csv --out $(EVAL_DIR)/funco.eval.json
+	$(RUN) report --results $(EVAL_DIR)/funco.eval.json $(wildcard $(BASELINE_DIR)/synth_heldout.eval.json) --out $(EVAL_DIR)/report --renders 6 --title "FunCo (cpu checkpoint) on the held-out objects"
 
 # make report RESULTS="a.eval.json b.eval.json" [REPORT=out/report]
 RESULTS ?=

@@ -51,3 +51,4 @@ add_test(NAME cli.eval_grasp_file COMMAND bash -c
    $f --cache ${cli_cache} report --results $d/r.json --out $d/report >/dev/null;\
    grep -q '| approach-seed | 100.0 | 100.0 |' $d/report/report.md; test -s $d/report/report.html")
 funco_cli_test(eval_needs_input 2 "give --grasps FILE or --demo" eval)
+funco_cli_test(generate_needs_hand 2 "give --hand" generate --n 2)

@@ -9,7 +9,11 @@
 
 #include <Eigen/Core>
 
+#include "datasets/grasps/text_io.hpp"
 #include "datasets/hand/hand_registry.hpp"
+#include "datasets/object/split.hpp"
+#include "pipeline/core/io.hpp"
+#include "pipeline/core/progress.hpp"
 #include "models/funco/diffusion.hpp"
 #include "models/funco/generator.hpp"
 #include "models/funco/object_input.hpp"
@@ -22,20 +26,63 @@
 namespace funco::cli {
 namespace {
 
+// Every hand x object pair of a sweep (--hands / --objects or --split): one file, records in pair order.
+void generate_sweep(const Globals& g, GenerateOptions o, std::vector<std::string> hands, std::vector<std::string> objects,
+                    const std::string& split, const std::string& method, const std::string& out) {
+  if (out.empty()) throw InputError("generate --hands: --out FILE is required");
+  const auto data = g.data_dir();
+  if (hands.size() == 1 && hands[0] == "all") hands = registered_hands();
+  if (objects.empty())
+    for (const auto& e : object::read_split(data))
+      if (e.present && e.split == split) objects.push_back(e.name);
+  if (objects.empty()) throw InputError("generate: no present object in split '" + split + "'");
+  std::vector<grasps::GraspRecord> all;
+  model::GenerateTiming t{0, 0, 0};
+  Progress bar("generate", hands.size() * objects.size());
+  for (const auto& hand : hands)
+    for (const auto& object : objects) {
+      o.hand = hand, o.object = object, o.out.clear();
+      o.seed = hash64(hand + "|" + object + "|" + std::to_string(o.seed));
+      GenerateResult r = run_generate_stage(g.cache_dir(), data, o);
+      for (auto& rec : r.grasps) {
+        if (!method.empty()) rec.method = method;
+        all.push_back(std::move(rec));
+      }
+      t.encode += r.timing.encode, t.diffusion += r.timing.diffusion, t.ik += r.timing.ik;
+      bar.tick();
+    }
+  bar.finish();
+  grasps::write_grasps(out, all);
+  const double n = std::max<double>(1, double(all.size()));
+  nlohmann::json j = {{"grasps", all.size()}, {"hands", hands}, {"objects", objects}, {"out", out},
+                      {"per_grasp_s", {{"encode", t.encode / n}, {"diffusion", t.diffusion / n}, {"ik", t.ik / n}}}};
+  char buf[200];
+  std::snprintf(buf, sizeof buf, "%zu grasps (%zu hands x %zu objects) -> %s; per grasp %.4f s\n", all.size(), hands.size(),
+                objects.size(), out.c_str(), (t.encode + t.diffusion + t.ik) / n);
+  emit(g, j, buf);
+}
+
 Registrar gen_cmd("generate", "generate grasps: --hand H --object O|--cloud FILE --n N [--ckpt FILE] --out grasps.csv",
                   [](CLI::App& sub, Globals& g) {
   static GenerateOptions o;
-  static std::string cloud, ckpt, out;
-  sub.add_option("--hand", o.hand, "hand (registered name, 'parametric' or an annotation YAML); any annotated hand")->required();
+  static std::string cloud, ckpt, out, split = "validate", method;
+  static std::vector<std::string> hands, objects;
+  sub.add_option("--hand", o.hand, "hand (registered name, 'parametric' or an annotation YAML); any annotated hand");
   sub.add_option("--object", o.object, "object of the cache (dataset+name)");
+  sub.add_option("--hands", hands, "sweep: these hands ('all': every annotated hand) x --objects (or --split)")->delimiter(',');
+  sub.add_option("--objects", objects, "sweep: objects (default: the present objects of --split)")->delimiter(',');
+  sub.add_option("--split", split, "sweep: object split for the default objects")->check(CLI::IsMember({"train", "validate"}));
+  sub.add_option("--method", method, "sweep: the records' method label (default: funco)");
   sub.add_option("--cloud", cloud, "object point cloud file (x y z per line, object frame, m)");
   sub.add_option("--name", o.name, "object id written to the records (default: the object / cloud+STEM)");
-  sub.add_option("--n", o.n, "number of grasps (one batch through the denoiser)");
+  sub.add_option("--n", o.n, "number of grasps (one batch through the denoiser; per pair in a sweep)");
   sub.add_option("--ckpt", ckpt, "trained checkpoint (funco train ... --out DIR → DIR/last.ckpt; default: the committed one)");
   sub.add_option("--out", out, "grasp file to write (.csv, .jsonl, .fgs)");
   sub.add_option("--seed", o.seed, "sampling seed");
   sub.callback([&g] {
     o.cloud = cloud, o.ckpt = ckpt.empty() ? default_model_checkpoint() : std::filesystem::path(ckpt), o.out = out, o.jobs = g.jobs;
+    if (!hands.empty()) return generate_sweep(g, o, hands, objects, split, method, out);
+    if (o.hand.empty()) throw InputError("generate: give --hand (one hand) or --hands (a sweep)");
     GenerateResult r = run_generate_stage(g.cache_dir(), g.optional_data_dir(), o);
     nlohmann::json j = r.to_json();
     j["hand"] = o.hand;
