@@ -30,11 +30,12 @@ Registrar grasps_cmd("grasps", "training grasp set: synthesise + filter (--build
   static bool build = false, stats = false, no_resume = false;
   static int candidates = 0;
   static std::string file, filter_file, out, method;
-  static std::vector<std::string> hand_targets;
+  static std::vector<std::string> hand_targets, merge;
   sub.add_flag("--build", build, "synthesise and filter grasps per hand x object (resumes where it stopped)");
   sub.add_flag("--stats", stats, "counts per hand, split and object, and diversity");
   sub.add_option("--candidates", candidates, "write N unfiltered candidates per hand x object to --out (the synthesiser baseline)");
   sub.add_option("--method", method, "with --candidates: the records' method label (default: synth), e.g. synth-heldout");
+  sub.add_option("--merge", merge, "concatenate these grasp files into --out (e.g. a training set and held-out grasps)")->delimiter(',');
   sub.add_option("--file", file, "grasp file for --stats (default: the committed set)");
   sub.add_option("--filter", filter_file, "grasp file to filter with the simulator (.csv/.jsonl/.fgs/.pt)");
   sub.add_option("--out", out, "output grasp file (.fgs/.csv/.jsonl)");
@@ -50,8 +51,8 @@ Registrar grasps_cmd("grasps", "training grasp set: synthesise + filter (--build
   sub.add_flag("--no-resume", no_resume, "with --build: do not start pairs from --out");
   sub.add_flag("--cached", opt.cached_only, "with --build: assemble what the cache holds, synthesise nothing");
   sub.callback([&g] {
-    if (int(build) + int(stats) + int(!filter_file.empty()) + int(candidates > 0) != 1)
-      throw InputError("grasps: give exactly one of --build, --candidates N, --filter FILE, --stats");
+    if (int(build) + int(stats) + int(!filter_file.empty()) + int(candidates > 0) + int(!merge.empty()) != 1)
+      throw InputError("grasps: give exactly one of --build, --candidates N, --filter FILE, --merge FILES, --stats");
     if (opt.hands.size() == 1 && opt.hands[0] == "all") opt.hands = registered_hands();
     opt.jobs = g.jobs;
     if (stats) {
@@ -69,6 +70,22 @@ Registrar grasps_cmd("grasps", "training grasp set: synthesise + filter (--build
         for (auto& r : records) r.method = method;
       grasps::write_grasps(out, records);
       nlohmann::json j = grasp_set_stats(g.optional_data_dir(), records);
+      j["out"] = out;
+      emit(g, j, stats_text(j) + "-> " + out + "\n");
+      return;
+    }
+    if (!merge.empty()) {
+      if (out.empty()) throw InputError("grasps --merge: --out FILE is required");
+      std::vector<grasps::GraspRecord> all;
+      for (const auto& f : merge) {
+        auto r = grasps::read_grasps(f);
+        all.insert(all.end(), r.begin(), r.end());
+      }
+      if (std::filesystem::path(out).extension() == ".fgs")
+        grasps::write_grasp_set(out, all, {"funco grasps --merge", "1", {}, {{"inputs", merge}}});
+      else
+        grasps::write_grasps(out, all);
+      nlohmann::json j = grasp_set_stats(g.optional_data_dir(), all);
       j["out"] = out;
       emit(g, j, stats_text(j) + "-> " + out + "\n");
       return;
