@@ -162,13 +162,18 @@ struct Unit : Module {
     register_module("ffn_norm", ffn_norm), register_module("ffn", ffn);
   }
 
+  Var heads(const Linear& proj, const Var& x) const {  // [B, L, D] -> [B, H, L, D/H]
+    return permute(reshape(proj(x), {x.size(0), x.size(1), H, D / H}), {0, 2, 1, 3});
+  }
+
+  Conditioning::Unit precompute(const Conditioning& c) const { return {heads(on_k, c.objects), heads(on_v, c.objects), nn_edge(c.edges)}; }
+
   // Relation-aware attention: logits q·k/√d + bias(rel); values v + rel (aggregated by the same weights).
-  Var attend(const Var& a, const Var& ctx, const Var& rel, const Linear& q, const Linear& k, const Linear& v,
-             const Linear& o, const Linear& bias, const Linear& val, const Tensor& key_mask) const {
-    const int64_t B = a.size(0), S = a.size(1), L = ctx.size(1), dh = D / H;
-    Var Q = permute(reshape(q(a), {B, S, H, dh}), {0, 2, 1, 3});
-    Var K = permute(reshape(k(ctx), {B, L, H, dh}), {0, 2, 1, 3});
-    Var V = permute(reshape(v(ctx), {B, L, H, dh}), {0, 2, 1, 3});
+  // K, V: [B, H, L, D/H].
+  Var attend(const Var& a, const Var& K, const Var& V, const Var& rel, const Linear& q, const Linear& o, const Linear& bias,
+             const Linear& val, const Tensor& key_mask) const {
+    const int64_t B = a.size(0), S = a.size(1), dh = D / H;
+    Var Q = heads(q, a);
     Var logits = matmul(Q, transpose(K, -1, -2)) * (1.f / std::sqrt(float(dh))) + permute(bias(rel), {0, 3, 1, 2});
     Var att = softmax(logits, -1, key_mask);                                       // [B, H, S, L]
     Var out = reshape(permute(matmul(att, V), {0, 2, 1, 3}), {B, S, D});
@@ -176,16 +181,16 @@ struct Unit : Module {
     return o(out) + val(ra);
   }
 
-  Var operator()(Var h, const Var& temb, const Var& g_on, const Var& g_nn, const Conditioning& c,
+  Var operator()(Var h, const Var& temb, const Var& g_on, const Var& g_nn, const Conditioning::Unit& pre,
                  const Tensor& key_mask, const Var& valid3) const {
     h = h + time(temb);
     Var a = on_norm(h);
     Var r_on = on_out(gelu(on_geom(g_on) + unsqueeze(on_node(a), 2)));  // [B, S, M, Dr]
-    h = h + attend(a, c.objects, r_on, on_q, on_k, on_v, on_o, on_bias, on_val, Tensor());
+    h = h + attend(a, pre.on_k, pre.on_v, r_on, on_q, on_o, on_bias, on_val, Tensor());
     h = h + ffn_on(ffn_on_norm(h));
     a = nn_norm(h);
-    Var r_nn = nn_out(gelu(nn_geom(g_nn) + nn_edge(c.edges) + unsqueeze(nn_i(a), 2) + unsqueeze(nn_j(a), 1)));
-    h = h + attend(a, a, r_nn, nn_q, nn_k, nn_v, nn_o, nn_bias, nn_val, key_mask);
+    Var r_nn = nn_out(gelu(nn_geom(g_nn) + pre.edge + unsqueeze(nn_i(a), 2) + unsqueeze(nn_j(a), 1)));
+    h = h + attend(a, heads(nn_k, a), heads(nn_v, a), r_nn, nn_q, nn_o, nn_bias, nn_val, key_mask);
     h = h + ffn(ffn_norm(h));
     return h * valid3;
   }
@@ -309,6 +314,7 @@ Conditioning FuncoModel::condition(const std::vector<const HandInput*>& hands, c
   c.nodes = index_select(encode_nodes(hands), 0, Index({B}, hand_of));
   c.edges = encode_edges(c.ref, hops);
   c.objects = encode_objects(obj);
+  for (auto& u : units_) c.units.push_back(u->precompute(c));
   return c;
 }
 
@@ -335,7 +341,8 @@ Var FuncoModel::denoise(const Var& x_t, const std::vector<int64_t>& t, const Con
   PartPoses p = compose_poses(x_t, c.ref, c.scale);
   Var g_on = on_geometry(p, c), g_nn = nn_geometry(p, cfg_.length_unit);
   Var h = (c.nodes + (*x_embed)(x_t) + temb) * valid3;
-  for (auto& u : units_) h = (*u)(h, temb, g_on, g_nn, c, key_mask, valid3);
+  if (c.units.size() != units_.size()) throw std::invalid_argument("denoise: conditioning was not made by this model's condition()");
+  for (size_t u = 0; u < units_.size(); ++u) h = (*units_[u])(h, temb, g_on, g_nn, c.units[u], key_mask, valid3);
   return (*head)((*out_norm_)(h)) * valid3;
 }
 

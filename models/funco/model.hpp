@@ -51,6 +51,13 @@ struct Conditioning {
   Tensor valid;     // [B, S]
   Tensor scale;     // [B] object scale (m)
   Tensor mirror;    // [B] -1 for right hands (lateral flip between mirrored and true wrist frames), +1 for left
+  // Per denoiser unit, what does not depend on x_t: the ON keys and values of the object tokens and the projected
+  // edge features. Computed once by condition(), reused by every DDIM step.
+  struct Unit {
+    Var on_k, on_v;   // [B, H, M, D/H]
+    Var edge;         // [B, S, S, Dr]
+  };
+  std::vector<Unit> units;
   int64_t rows() const { return valid.size(0); }
 };
 
