@@ -3,7 +3,8 @@
 include(GoogleTest)
 file(GLOB support_srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/support/*.cpp)
 add_library(funco_test_support STATIC ${support_srcs})
-target_link_libraries(funco_test_support PUBLIC funco_core GTest::gtest GTest::gmock)
+# gradcheck.cpp (the one finite-difference harness for every op and model) needs the engine.
+target_link_libraries(funco_test_support PUBLIC funco_nn funco_core GTest::gtest GTest::gmock)
 target_include_directories(funco_test_support PUBLIC ${CMAKE_SOURCE_DIR})
 
 file(GLOB areas LIST_DIRECTORIES true RELATIVE ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/*)

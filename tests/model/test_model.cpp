@@ -12,7 +12,7 @@
 #include "pipeline/core/io.hpp"
 #include "pipeline/core/paths.hpp"
 #include "tests/model/model_fixture.hpp"
-#include "tests/nn/gradcheck.hpp"
+#include "tests/support/gradcheck.hpp"
 #include "tests/support/support.hpp"
 
 using namespace funco;

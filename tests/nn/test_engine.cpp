@@ -9,7 +9,7 @@
 
 #include "models/nn/kernels.hpp"
 #include "models/nn/modules.hpp"
-#include "tests/nn/gradcheck.hpp"
+#include "tests/support/gradcheck.hpp"
 
 using namespace funco::nn;
 using namespace funco::nn::test;

@@ -1,9 +1,9 @@
-// Every differentiable op through the one finite-difference harness (tests/nn/gradcheck.hpp),
+// Every differentiable op through the one finite-difference harness (tests/support/gradcheck.hpp),
 // including broadcast, masked, strided-view and near-singular (rotation near 0 / π) cases.
 #include <cmath>
 
 #include "models/nn/modules.hpp"
-#include "tests/nn/gradcheck.hpp"
+#include "tests/support/gradcheck.hpp"
 
 using namespace funco::nn;
 using namespace funco::nn::test;

@@ -5,7 +5,7 @@
 #include <gtest/gtest.h>
 
 #include "models/nn/ops_sdf.hpp"
-#include "tests/nn/gradcheck.hpp"
+#include "tests/support/gradcheck.hpp"
 
 using namespace funco::nn;
 using funco::nn::test::gradcheck;

@@ -8,7 +8,7 @@
 
 #include "pipeline/core/io.hpp"
 #include "pipeline/core/paths.hpp"
-#include "tests/nn/gradcheck.hpp"
+#include "tests/support/gradcheck.hpp"
 #include "training/checkpoint.hpp"
 #include "training/optim.hpp"
 

@@ -13,7 +13,7 @@
 
 #include "models/nn/vqvae.hpp"
 #include "pipeline/core/error.hpp"
-#include "tests/nn/gradcheck.hpp"
+#include "tests/support/gradcheck.hpp"
 #include "training/checkpoint.hpp"
 
 using namespace funco::nn;

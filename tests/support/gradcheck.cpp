@@ -1,4 +1,4 @@
-#include "tests/nn/gradcheck.hpp"
+#include "tests/support/gradcheck.hpp"
 
 #include <cmath>
 #include <sstream>
