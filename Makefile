@@ -39,10 +39,14 @@ vqvae: build objects
 	$(RUN) vqvae --epochs $(VQ_EPOCHS) --install
 
 # The committed training set: synthesise + filter per hand x object; resumes where it stopped (each round of
-# candidates is cached), so `make grasps` after an interruption, or with a larger target, only runs what is missing.
-GRASP_TARGETS ?= --hand-target allegro=84 --hand-target barrett=136 --hand-target shadowhand=91
-GRASP_SET     ?= datasets/synthesised/train.fgs
+# candidates is cached, and a fresh clone starts from the committed set's per-pair state), so `make grasps` after an
+# interruption, or with a larger target, only runs what is missing. A first pass brings every object to
+# GRASP_FIRST_PASS per hand (object coverage early), the second to the per-hand targets (the issue's counts).
+GRASP_FIRST_PASS ?= 30
+GRASP_TARGETS    ?= --hand-target allegro=84 --hand-target barrett=136 --hand-target shadowhand=91
+GRASP_SET        ?= datasets/synthesised/train.fgs
 grasps: build objects
+	$(RUN) grasps --build --target $(GRASP_FIRST_PASS) --out $(GRASP_SET)
 	$(RUN) grasps --build $(GRASP_TARGETS) --out $(GRASP_SET)
 
 grasps-stats: build
