@@ -6,7 +6,7 @@ DATA  ?=
 CACHE ?= cache
 RUN   := $(FUNCO) --cache $(CACHE) $(if $(DATA),--data $(DATA),)
 
-.PHONY: all deps configure build test demo hands objects vqvae grasps grasps-stats seeds baseline model-eval train generate targets eval report bench clean
+.PHONY: all deps configure build test demo hands objects vqvae grasps heldout grasps-stats seeds baseline model-eval train generate targets eval report bench clean
 
 all: build
 
@@ -49,6 +49,11 @@ grasps: build objects
 	$(RUN) grasps --build --target $(GRASP_FIRST_PASS) --out $(GRASP_SET)
 	$(RUN) grasps --build $(GRASP_TARGETS) --out $(GRASP_SET)
 
+# Filtered grasps of the seen hands on the held-out objects: only the validation loss of `make train` uses them.
+HELDOUT_SET ?= datasets/synthesised/heldout.fgs
+heldout: build objects
+	$(RUN) grasps --build --split validate --target 4 --round 12 --out $(HELDOUT_SET)
+
 grasps-stats: build
 	$(RUN) grasps --stats --file $(GRASP_SET)
 
@@ -59,12 +64,15 @@ SEED_SET     ?= datasets/synthesised/seeds.csv
 seeds: build objects
 	$(RUN) train --make-seeds $(SEED_SET) --hands allegro,barrett,shadowhand --objects $(SEED_OBJECTS) --per-object 8 --simulate
 
-# Trains the `cpu` config (one engine thread: see docs/model.md) and installs models/checkpoints/funco_cpu.ckpt.
-TRAIN_GRASPS ?= $(SEED_SET)
+# Trains the `cpu` config (one engine thread: see docs/model.md) on the training set plus the held-out grasps (the
+# validation loss) and installs models/checkpoints/funco_cpu.ckpt.
+TRAIN_GRASPS ?= $(GRASP_SET)
 TRAIN_DIR    ?= out/train/cpu
 EPOCHS       ?= 30
 train: build
-	$(FUNCO) --cache $(CACHE) $(if $(DATA),--data $(DATA),) --jobs 1 train --config cpu --grasps $(TRAIN_GRASPS) --out $(TRAIN_DIR) --epochs $(EPOCHS)
+	@mkdir -p $(TRAIN_DIR)
+	$(RUN) grasps --merge $(TRAIN_GRASPS),$(HELDOUT_SET) --out $(TRAIN_DIR)/grasps.fgs
+	$(FUNCO) --cache $(CACHE) $(if $(DATA),--data $(DATA),) --jobs 1 train --config cpu --grasps $(TRAIN_DIR)/grasps.fgs --out $(TRAIN_DIR) --epochs $(EPOCHS)
 	$(FUNCO) train --out $(TRAIN_DIR) --export models/checkpoints/funco_cpu.ckpt
 	cp $(TRAIN_DIR)/loss.csv models/checkpoints/funco_cpu.loss.csv
 
