@@ -227,7 +227,7 @@ class ContactForce : public SimTK::Force::Custom::Implementation {
   Vec3 box_lo_, box_hi_;  // ContactShape::inside_box, object frame
   Vec3 disturbance_{0, 0, 0};
   double deadline_ = INFINITY;
-  mutable bool expired_ = false;
+  mutable bool expired_ = false;  // sticky: once the budget is spent the result is discarded anyway
   mutable unsigned calls_ = 0;
   struct BodyForce {
     bool valid = false;
@@ -237,7 +237,7 @@ class ContactForce : public SimTK::Force::Custom::Implementation {
   };
   mutable std::vector<BodyForce> cache_;
   mutable SimTK::Transform X_GO_;
-  mutable SimTK::SpatialVec V_GO_;  // sticky: once the budget is spent the result is discarded anyway
+  mutable SimTK::SpatialVec V_GO_;  // the object's state at the previous evaluation
 };
 
 }  // namespace

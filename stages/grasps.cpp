@@ -128,7 +128,13 @@ GraspsStageResult run_grasps_stage(const fs::path& cache_root, const fs::path& d
         write_file_atomic(cache.path(item, ".json"), state_json(s).dump(1));
         cache.commit(item, key, {cache.path(item, ".fgs"), cache.path(item, ".json")});
       };
-      if (s.rounds == 0 && resume_state(resume, hand, object, key, s)) {
+      bool resumed = false;
+      try {
+        resumed = s.rounds == 0 && resume_state(resume, hand, object, key, s);
+      } catch (const nlohmann::json::exception& e) {
+        fail_input(opt.resume_from.string(), "manifest entry of pair " + item + " is malformed: " + e.what());
+      }
+      if (resumed) {
         p.resumed = true;
         commit();
       }
