@@ -1,7 +1,10 @@
 #include "stages/generate.hpp"
 
+#include "datasets/synth/synthesizer.hpp"
+
 #include "stages/simulate.hpp"
 
+#include <chrono>
 #include <cmath>
 #include <sstream>
 
@@ -100,6 +103,21 @@ GenerateResult run_generate_stage(const fs::path& cache_root, const fs::path& da
   r.timing = g.timing;
   r.cloud_points = cloud.size(0);
   r.object_scale = scale;
+  if (opt.refine) {
+    // Not the paper's method: the synthesiser's LM refinement (contact, force closure, penetration, self,
+    // limits) started from each generated grasp. Needs the object's SDF.
+    if (opt.object.empty()) fail_input("--refine", "needs --object (the object's SDF), not --cloud");
+    const object::ObjectModel o = object_model(cache_root, data_dir, opt.object);
+    synth::SynthOptions so;
+    so.jobs = opt.jobs;
+    const synth::GraspSynthesizer syn(hand.model, hand.functional, o, so);
+    auto t0 = std::chrono::steady_clock::now();
+    for (auto& rec : r.grasps) {
+      rec = syn.refine(rec);
+      rec.method += "+refine";
+    }
+    r.timing.ik += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  }
   if (!opt.out.empty()) grasps::write_grasps(opt.out, r.grasps);
   return r;
 }

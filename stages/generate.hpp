@@ -23,6 +23,8 @@ struct GenerateOptions {
   std::filesystem::path out;   // grasp file (.csv, .jsonl, .fgs); empty = do not write
   uint64_t seed = 1;
   int jobs = 0;
+  bool refine = false;         // then the synthesiser's LM refinement on each grasp (method "funco+refine"; its
+                               // time counts as IK); not part of the paper's method
 };
 
 struct GenerateResult {

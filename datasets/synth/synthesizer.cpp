@@ -1,6 +1,7 @@
 #include "datasets/synth/synthesizer.hpp"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <ctime>
 #include <random>
@@ -71,6 +72,13 @@ void SynthStats::add(const SynthStats& o) {
 uint64_t GraspSynthesizer::attempt_seed(uint64_t seed, uint64_t i) { return splitmix64(splitmix64(seed) ^ (i + 1)) >> 1; }
 
 struct GraspSynthesizer::Impl {
+  // Identifies this synthesiser's thread-local workspaces: an address could be reused by a later synthesiser
+  // of another hand, whose workspace would then have the wrong sizes.
+  uint64_t id = next_id();
+  static uint64_t next_id() {
+    static std::atomic<uint64_t> n{0};
+    return ++n;
+  }
   std::unique_ptr<GraspEnergy> energy;
   std::unique_ptr<SelfCollision> self;
   std::vector<int> link_digit;             // digit of the part a link belongs to (0 = palm / unassigned)
@@ -167,6 +175,71 @@ GraspSynthesizer::~GraspSynthesizer() = default;
 
 const GraspEnergy& GraspSynthesizer::energy() const { return *impl_->energy; }
 
+EnergyWorkspace& GraspSynthesizer::thread_workspace() const {
+  thread_local std::unique_ptr<EnergyWorkspace> tl_ws;
+  thread_local uint64_t tl_owner = 0;
+  if (!tl_ws || tl_owner != impl_->id) tl_ws = std::make_unique<EnergyWorkspace>(impl_->energy->workspace()), tl_owner = impl_->id;
+  return *tl_ws;
+}
+
+// Levenberg-Marquardt on the energy from (T, q), steps bounded per iteration; returns the final energy.
+double GraspSynthesizer::lm_refine(Pose& T, Eigen::VectorXd& q, EnergyWorkspace& ws) const {
+  const GraspEnergy& E = *impl_->energy;
+  const int N = E.dims();
+  thread_local Eigen::MatrixXd A;
+  thread_local Eigen::VectorXd grad, delta, qt;
+  thread_local Eigen::LDLT<Eigen::MatrixXd> ldlt;
+  A.resize(N, N), grad.resize(N), delta.resize(N);
+  double e = E.evaluate(T, q, ws, true);
+  double lambda = opt_.lm_lambda;
+  for (int it = 0; it < opt_.refine_iterations; ++it) {
+    auto Jr = ws.J.topRows(ws.rows);
+    A.noalias() = Jr.transpose() * Jr;
+    grad.noalias() = Jr.transpose() * ws.r.head(ws.rows);
+    bool accepted = false;
+    while (!accepted && lambda < 1e8) {
+      Eigen::MatrixXd& H = A;  // damp the diagonal in place, undone below
+      Eigen::VectorXd diag = H.diagonal();
+      H.diagonal() += lambda * (diag.array() + 1e-9).matrix();
+      ldlt.compute(H);
+      delta = -ldlt.solve(grad);
+      H.diagonal() = diag;
+      double st = delta.head<3>().norm() / opt_.max_step_translation;
+      double sr = delta.segment<3>(3).norm() / opt_.max_step_rotation;
+      double sq = delta.tail(N - 6).size() ? delta.tail(N - 6).cwiseAbs().maxCoeff() / opt_.max_step_joint : 0;
+      double s = std::max({st, sr, sq, 1.0});
+      delta /= s;
+      Pose Tt = T;
+      qt = q;
+      apply_step(delta, Tt, qt);
+      double et = E.evaluate(Tt, qt, ws, false);
+      if (et < e) {
+        T = Tt, q = qt, accepted = true;
+        lambda = std::max(lambda * 0.3, 1e-7);
+      } else {
+        lambda *= 5;
+      }
+    }
+    if (!accepted) break;
+    e = E.evaluate(T, q, ws, true);
+  }
+  return e;
+}
+
+grasps::GraspRecord GraspSynthesizer::refine(const grasps::GraspRecord& r) const {
+  if (r.q.size() != model_.dof())
+    fail_input("GraspSynthesizer::refine", "q has " + std::to_string(r.q.size()) + " values, hand '" + model_.name + "' has " + std::to_string(model_.dof()));
+  EnergyWorkspace& ws = thread_workspace();
+  Pose T = Pose::from(r.T_w);
+  Eigen::VectorXd q = model_.clamp(r.q);
+  lm_refine(T, q, ws);
+  grasps::GraspRecord out = r;
+  out.T_w = T.iso();
+  out.q = model_.clamp(q);
+  out.score = impl_->energy->evaluate(T, out.q, ws, false);
+  return out;
+}
+
 std::optional<grasps::GraspRecord> GraspSynthesizer::candidate(uint64_t seed, SynthStats* stats) const {
   const double cpu0 = thread_cpu();
   SynthStats st;
@@ -203,10 +276,7 @@ std::optional<grasps::GraspRecord> GraspSynthesizer::candidate(uint64_t seed, Sy
   }
   Pose T{R, p - dir * dist - R * I.palm_point};
 
-  thread_local std::unique_ptr<EnergyWorkspace> tl_ws;
-  thread_local const GraspEnergy* tl_owner = nullptr;
-  if (!tl_ws || tl_owner != &E) tl_ws = std::make_unique<EnergyWorkspace>(E.workspace()), tl_owner = &E;
-  EnergyWorkspace& ws = *tl_ws;
+  EnergyWorkspace& ws = thread_workspace();
   const auto& samples = E.samples();
   const size_t L = m.links.size();
   thread_local std::vector<double> link_min;
@@ -269,45 +339,7 @@ std::optional<grasps::GraspRecord> GraspSynthesizer::candidate(uint64_t seed, Sy
       }
     }
   }
-  // Refine by Levenberg-Marquardt on the energy.
-  const int N = E.dims();
-  thread_local Eigen::MatrixXd A;
-  thread_local Eigen::VectorXd grad, delta, qt;
-  thread_local Eigen::LDLT<Eigen::MatrixXd> ldlt;
-  A.resize(N, N), grad.resize(N), delta.resize(N);
-  double e = E.evaluate(T, q, ws, true);
-  double lambda = opt_.lm_lambda;
-  for (int it = 0; it < opt_.refine_iterations; ++it) {
-    auto Jr = ws.J.topRows(ws.rows);
-    A.noalias() = Jr.transpose() * Jr;
-    grad.noalias() = Jr.transpose() * ws.r.head(ws.rows);
-    bool accepted = false;
-    while (!accepted && lambda < 1e8) {
-      Eigen::MatrixXd& H = A;  // damp the diagonal in place, undone below
-      Eigen::VectorXd diag = H.diagonal();
-      H.diagonal() += lambda * (diag.array() + 1e-9).matrix();
-      ldlt.compute(H);
-      delta = -ldlt.solve(grad);
-      H.diagonal() = diag;
-      double st = delta.head<3>().norm() / opt_.max_step_translation;
-      double sr = delta.segment<3>(3).norm() / opt_.max_step_rotation;
-      double sq = delta.tail(N - 6).size() ? delta.tail(N - 6).cwiseAbs().maxCoeff() / opt_.max_step_joint : 0;
-      double s = std::max({st, sr, sq, 1.0});
-      delta /= s;
-      Pose Tt = T;
-      qt = q;
-      apply_step(delta, Tt, qt);
-      double et = E.evaluate(Tt, qt, ws, false);
-      if (et < e) {
-        T = Tt, q = qt, accepted = true;
-        lambda = std::max(lambda * 0.3, 1e-7);
-      } else {
-        lambda *= 5;
-      }
-    }
-    if (!accepted) break;
-    e = E.evaluate(T, q, ws, true);
-  }
+  double e = lm_refine(T, q, ws);
   q = m.clamp(q);
   e = E.evaluate(T, q, ws, false);
 

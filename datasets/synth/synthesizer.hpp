@@ -97,6 +97,9 @@ class GraspSynthesizer {
   // One candidate from one seed (std::nullopt when rejected; stats says why).
   std::optional<grasps::GraspRecord> candidate(uint64_t seed, SynthStats* stats = nullptr) const;
 
+  // The refinement step alone (LM on the energy, no rejection) from a given grasp, e.g. a generated one:
+  // same hand, q clamped to the limits; score = final energy.
+  grasps::GraspRecord refine(const grasps::GraspRecord& grasp) const;
   const GraspEnergy& energy() const;
   const SynthOptions& options() const { return opt_; }
   // Seed of attempt i of generate(seed): splitmix64 of both, 63 bits (fits record.seed).
@@ -105,6 +108,8 @@ class GraspSynthesizer {
   struct Impl;
 
  private:
+  EnergyWorkspace& thread_workspace() const;
+  double lm_refine(Pose& T, Eigen::VectorXd& q, EnergyWorkspace& ws) const;
   const HandModel& model_;
   const FunctionalHand& fh_;
   const object::ObjectModel& object_;

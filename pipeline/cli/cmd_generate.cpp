@@ -45,7 +45,7 @@ void generate_sweep(const Globals& g, GenerateOptions o, std::vector<std::string
       o.seed = hash64(hand + "|" + object + "|" + std::to_string(o.seed));
       GenerateResult r = run_generate_stage(g.cache_dir(), data, o);
       for (auto& rec : r.grasps) {
-        if (!method.empty()) rec.method = method;
+        if (!method.empty()) rec.method = method + (o.refine ? "+refine" : "");
         all.push_back(std::move(rec));
       }
       t.encode += r.timing.encode, t.diffusion += r.timing.diffusion, t.ik += r.timing.ik;
@@ -79,6 +79,7 @@ Registrar gen_cmd("generate", "generate grasps: --hand H --object O|--cloud FILE
   sub.add_option("--ckpt", ckpt, "trained checkpoint (funco train ... --out DIR → DIR/last.ckpt; default: the committed one)");
   sub.add_option("--out", out, "grasp file to write (.csv, .jsonl, .fgs)");
   sub.add_option("--seed", o.seed, "sampling seed");
+  sub.add_flag("--refine", o.refine, "refine each grasp with the synthesiser's energy (not the paper's method; method += \"+refine\")");
   sub.callback([&g] {
     o.cloud = cloud, o.ckpt = ckpt.empty() ? default_model_checkpoint() : std::filesystem::path(ckpt), o.out = out, o.jobs = g.jobs;
     if (!hands.empty()) return generate_sweep(g, o, hands, objects, split, method, out);

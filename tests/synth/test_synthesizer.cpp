@@ -141,6 +141,32 @@ TEST(Synth, ParametricCandidatesArePenetrationFreeAndTouchWithTwoFingers) {
   }
 }
 
+// refine() alone (what `funco generate --refine` runs on generated grasps): from a candidate pushed 4 mm into the
+// object it lowers the energy and the penetration, keeps the hand and the joint limits.
+TEST(Synth, RefineFromAPerturbedGraspLowersEnergyAndPenetration) {
+  auto& f = fx();
+  GraspSynthesizer syn(f.hand.model, f.hand.functional, f.box, fast_options());
+  auto recs = syn.generate(1, 5);
+  ASSERT_EQ(recs.size(), 1u);
+  grasps::GraspRecord pushed = recs[0];
+  pushed.T_w.translation() -= 0.004 * pushed.T_w.translation().normalized();
+  auto ws = syn.energy().workspace();
+  const double e0 = syn.energy().evaluate(Pose::from(pushed.T_w), pushed.q, ws, false);
+  const double pen0 = ws.terms.penetration;
+  auto r = syn.refine(pushed);
+  EXPECT_EQ(r.hand, pushed.hand);
+  ASSERT_TRUE(r.score.has_value());
+  EXPECT_LT(*r.score, e0);
+  syn.energy().evaluate(Pose::from(r.T_w), r.q, ws, false);
+  EXPECT_LT(ws.terms.penetration, 0.5 * pen0);
+  EXPECT_TRUE((r.q.array() >= f.hand.model.lower.array()).all() && (r.q.array() <= f.hand.model.upper.array()).all());
+  test::expect_input_error([&] {
+    auto bad = pushed;
+    bad.q.resize(2);
+    syn.refine(bad);
+  }, {"q has 2 values"});
+}
+
 TEST(Synth, BadOptionsAreInputErrors) {
   auto& f = fx();
   auto make = [&](SynthOptions o) { GraspSynthesizer s(f.hand.model, f.hand.functional, f.box, o); };
