@@ -6,7 +6,7 @@ DATA  ?=
 CACHE ?= cache
 RUN   := $(FUNCO) --cache $(CACHE) $(if $(DATA),--data $(DATA),)
 
-.PHONY: all deps configure build test demo hands objects vqvae grasps heldout grasps-stats seeds baseline model-eval train generate targets eval report bench clean
+.PHONY: all deps configure build test demo hands objects vqvae grasps heldout grasps-stats baseline model-eval train generate targets eval report bench clean
 
 all: build
 
@@ -56,13 +56,6 @@ heldout: build objects
 
 grasps-stats: build
 	$(RUN) grasps --stats --file $(GRASP_SET)
-
-# Until the synthesised set reaches its targets, the committed checkpoint is trained on simulator-filtered
-# approach grasps of the seen hands (funco train --make-seeds, see docs/model.md).
-SEED_OBJECTS ?= contactdb+alarm_clock,contactdb+cube_large,contactdb+cylinder_large,contactdb+flashlight,contactdb+mouse,contactdb+pyramid_large,contactdb+stapler,contactdb+torus_medium,ycb+bleach_cleanser,ycb+gelatin_box,ycb+master_chef_can,ycb+orange,ycb+plum,ycb+rubiks_cube,ycb+sugar_box,ycb+wood_block,contactdb+camera,contactdb+cylinder_medium,contactdb+rubber_duck
-SEED_SET     ?= datasets/synthesised/seeds.csv
-seeds: build objects
-	$(RUN) train --make-seeds $(SEED_SET) --hands allegro,barrett,shadowhand --objects $(SEED_OBJECTS) --per-object 8 --simulate
 
 # Trains the `cpu` config (one engine thread: see docs/model.md) on the training set plus the held-out grasps (the
 # validation loss) and installs models/checkpoints/funco_cpu.ckpt.
