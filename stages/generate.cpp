@@ -1,15 +1,15 @@
 #include "stages/generate.hpp"
 
-#include "datasets/synth/synthesizer.hpp"
-
 #include "stages/simulate.hpp"
 
 #include <chrono>
 #include <cmath>
+#include <optional>
 #include <sstream>
 
 #include "datasets/grasps/text_io.hpp"
 #include "datasets/hand/hand_registry.hpp"
+#include "datasets/synth/synthesizer.hpp"
 #include "datasets/object/object_cache.hpp"
 #include "models/funco/checkpoint.hpp"
 #include "models/funco/object_input.hpp"
@@ -80,10 +80,11 @@ GenerateResult run_generate_stage(const fs::path& cache_root, const fs::path& da
   nn::Tensor cloud;
   double scale = 0;
   std::string name = opt.name;
+  std::optional<object::ObjectModel> object;  // with --object (its SDF serves --refine)
   if (!opt.object.empty()) {
-    object::ObjectModel o = object_model(cache_root, data_dir, opt.object);  // cached object or analytic shape
-    cloud = model::strided_cloud(o.samples.points, ck.vqvae->config().num_points);
-    scale = o.scale;
+    object = object_model(cache_root, data_dir, opt.object);  // cached object or analytic shape
+    cloud = model::strided_cloud(object->samples.points, ck.vqvae->config().num_points);
+    scale = object->scale;
     if (name.empty()) name = opt.object;
   } else {
     nn::Tensor raw = read_point_cloud(opt.cloud);
@@ -106,11 +107,10 @@ GenerateResult run_generate_stage(const fs::path& cache_root, const fs::path& da
   if (opt.refine) {
     // Not the paper's method: the synthesiser's LM refinement (contact, force closure, penetration, self,
     // limits) started from each generated grasp. Needs the object's SDF.
-    if (opt.object.empty()) fail_input("--refine", "needs --object (the object's SDF), not --cloud");
-    const object::ObjectModel o = object_model(cache_root, data_dir, opt.object);
+    if (!object) fail_input("--refine", "needs --object (the object's SDF), not --cloud");
     synth::SynthOptions so;
     so.jobs = opt.jobs;
-    const synth::GraspSynthesizer syn(hand.model, hand.functional, o, so);
+    const synth::GraspSynthesizer syn(hand.model, hand.functional, *object, so);
     auto t0 = std::chrono::steady_clock::now();
     for (auto& rec : r.grasps) {
       rec = syn.refine(rec);

@@ -120,10 +120,13 @@ GraspsStageResult run_grasps_stage(const fs::path& cache_root, const fs::path& d
                             {"synth", synth_key}, {"synth_version", synth::kSynthVersion},
                             {"simulator_version", eval::kSimulatorVersion}, {"seed", opt.seed}, {"round", opt.round}};
       PairState s = load_state(cache, item, key);
-      PairProgress p{hand, object};
+      PairProgress p;
+      p.hand = hand, p.object = object;
       p.key = key;
       auto commit = [&] {
-        grasps::GraspSetManifest m{"funco grasps", std::to_string(kStageVersion), {opt.seed}, {{"item", item}}};
+        grasps::GraspSetManifest m;
+        m.generator = "funco grasps", m.generator_version = std::to_string(kStageVersion), m.seeds = {opt.seed};
+        m.extra = {{"item", item}};
         write_grasp_set(cache.path(item, ".fgs"), s.survivors, m);
         write_file_atomic(cache.path(item, ".json"), state_json(s).dump(1));
         cache.commit(item, key, {cache.path(item, ".fgs"), cache.path(item, ".json")});

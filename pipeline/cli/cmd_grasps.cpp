@@ -81,10 +81,13 @@ Registrar grasps_cmd("grasps", "training grasp set: synthesise + filter (--build
         auto r = grasps::read_grasps(f);
         all.insert(all.end(), r.begin(), r.end());
       }
-      if (std::filesystem::path(out).extension() == ".fgs")
-        grasps::write_grasp_set(out, all, {"funco grasps --merge", "1", {}, {{"inputs", merge}}});
-      else
+      if (std::filesystem::path(out).extension() == ".fgs") {
+        grasps::GraspSetManifest m;
+        m.generator = "funco grasps --merge", m.generator_version = "1", m.extra = {{"inputs", merge}};
+        grasps::write_grasp_set(out, all, m);
+      } else {
         grasps::write_grasps(out, all);
+      }
       nlohmann::json j = grasp_set_stats(g.optional_data_dir(), all);
       j["out"] = out;
       emit(g, j, stats_text(j) + "-> " + out + "\n");
