@@ -27,7 +27,7 @@ GraspInput approach_grasp(const GraspSimulator& sim, const SeedOptions& opt) {
   for (size_t li = 1; li < m.links.size(); ++li) {
     const Link& link = m.links[li];
     int d = link.dof;
-    if (d < 0 || link.mimic || fh.roles[d].abduction || fh.roles[d].closing_sign == 0) continue;
+    if (d < 0 || link.mimic || fh.roles[d].holds()) continue;
     std::vector<int> sub{int(li)};
     for (size_t k = li + 1; k < m.links.size(); ++k)
       if (std::find(sub.begin(), sub.end(), m.links[k].parent) != sub.end()) sub.push_back(int(k));

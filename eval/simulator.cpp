@@ -251,7 +251,7 @@ void closing_targets(const HandModel& m, const FunctionalHand& fh, const Eigen::
   inner = qc;
   for (int d = 0; d < m.dof(); ++d) {
     const JointRole& r = fh.roles[d];
-    if (r.abduction || r.closing_sign == 0) continue;
+    if (r.holds()) continue;
     double open = r.closing_sign > 0 ? m.lower[d] : m.upper[d];
     double close = r.closing_sign > 0 ? m.upper[d] : m.lower[d];
     outer[d] = qc[d] + open_fraction * (open - qc[d]);
@@ -403,8 +403,7 @@ SimResult GraspSimulator::simulate(const Pose& T_w, const Eigen::VectorXd& q) co
     bool pin = bd.type == JointType::Revolute;
     SimTK::Rotation align(SimTK::UnitVec3(to_vec3(bd.axis)), SimTK::CoordinateAxis(pin ? 2 : 0));
     SimTK::Transform X_PF = bd.X_parent_joint * SimTK::Transform(align), X_BM(align);
-    const JointRole& role = fh_.roles[size_t(bd.dof)];
-    if (opt_.weld_held_joints && (role.abduction || role.closing_sign == 0)) {
+    if (opt_.weld_held_joints && fh_.roles[size_t(bd.dof)].holds()) {
       const double v = std::clamp(bd.mult * outer[bd.dof] + bd.offset, bd.lo, bd.hi);  // outer == q for them
       const SimTK::Transform X_FM = pin ? SimTK::Transform(SimTK::Rotation(v, SimTK::ZAxis)) : SimTK::Transform(Vec3(v, 0, 0));
       mob[b] = SimTK::MobilizedBody::Weld(mob[bd.parent_body], X_PF * X_FM, body, X_BM);

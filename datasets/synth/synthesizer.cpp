@@ -138,7 +138,7 @@ GraspSynthesizer::GraspSynthesizer(const HandModel& m, const FunctionalHand& fh,
   I.close_q = m.mid();
   for (int d = 0; d < m.dof(); ++d) {
     const JointRole& r = fh.roles[size_t(d)];
-    if (r.abduction || r.closing_sign == 0) continue;
+    if (r.holds()) continue;
     I.closing.push_back(d);
     I.open_q[d] = r.closing_sign > 0 ? m.lower[d] : m.upper[d];
     I.close_q[d] = r.closing_sign > 0 ? m.upper[d] : m.lower[d];

@@ -44,6 +44,8 @@ struct JointRole {
   bool abduction = true;  // abduction joints (and joints moving no part) stay put when the hand closes
   int closing_sign = 0;   // +1: increasing the joint closes the hand; -1: decreasing does
   int part = -1;          // the part whose motion decided it
+  // The joint keeps its value while the hand closes (simulator closing rule, synthesiser, seeds).
+  bool holds() const { return abduction || closing_sign == 0; }
 };
 
 struct FunctionalHand {
