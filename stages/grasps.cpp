@@ -52,6 +52,18 @@ nlohmann::json state_json(const PairState& s) {
           {"synth_cpu_s", s.synth_cpu}, {"filter_cpu_s", s.filter_cpu}};
 }
 
+// The counters of state_json (also those of pairs_json's entries).
+void read_counters(const nlohmann::json& j, PairState& s) {
+  s.rounds = j.at("rounds"), s.candidates = j.at("candidates"), s.attempts = j.at("attempts");
+  s.synth_cpu = j.at("synth_cpu_s"), s.filter_cpu = j.at("filter_cpu_s");
+}
+
+synth::SynthOptions synth_options(const GraspsStageOptions& opt) {
+  synth::SynthOptions so = opt.synth;
+  so.jobs = opt.jobs;  // --jobs bounds synthesis as well as the filter
+  return so;
+}
+
 // The committed state of one pair, or a fresh one when the cache is stale or damaged (then it is rebuilt).
 PairState load_state(const StageCache& cache, const std::string& item, const nlohmann::json& key) {
   PairState s;
@@ -59,8 +71,7 @@ PairState load_state(const StageCache& cache, const std::string& item, const nlo
   try {
     auto j = nlohmann::json::parse(read_cache_file(cache.path(item, ".json")));
     auto set = grasps::read_grasp_set(cache.path(item, ".fgs"));
-    s.rounds = j.at("rounds"), s.candidates = j.at("candidates"), s.attempts = j.at("attempts");
-    s.synth_cpu = j.at("synth_cpu_s"), s.filter_cpu = j.at("filter_cpu_s");
+    read_counters(j, s);
     s.survivors = std::move(set.records);
     if (j.at("survivors").get<size_t>() != s.survivors.size()) return PairState{};
   } catch (const std::exception&) {
@@ -77,8 +88,7 @@ bool resume_state(const grasps::GraspSet& set, const std::string& hand, const st
   for (const auto& p : *pairs) {
     if (p.value("hand", "") != hand || p.value("object", "") != object || p.value("key", nlohmann::json()) != key) continue;
     PairState r;
-    r.rounds = p.at("rounds"), r.candidates = p.at("candidates"), r.attempts = p.value("attempts", 0);
-    r.synth_cpu = p.at("synth_cpu_s"), r.filter_cpu = p.at("filter_cpu_s");
+    read_counters(p, r);
     for (const auto& g : set.records)
       if (g.hand == hand && g.object == object) r.survivors.push_back(g);
     if (int(r.survivors.size()) != p.at("survivors").get<int>()) return false;
@@ -144,9 +154,7 @@ GraspsStageResult run_grasps_stage(const fs::path& cache_root, const fs::path& d
       if (!opt.cached_only && int(s.survivors.size()) < target && s.candidates < opt.max_candidates) {
         p.ran = true;
         auto model = object_model(cache_root, data_dir, object);
-        synth::SynthOptions so = opt.synth;
-        so.jobs = opt.jobs;  // --jobs bounds synthesis as well as the filter
-        synth::GraspSynthesizer synthesizer(h.model, h.functional, model, so);
+        synth::GraspSynthesizer synthesizer(h.model, h.functional, model, synth_options(opt));
         Progress bar(hand + "/" + object + " grasps", size_t(target));
         bar.tick(std::min<size_t>(s.survivors.size(), size_t(target)));
         while (int(s.survivors.size()) < target && s.candidates < opt.max_candidates) {
@@ -208,9 +216,7 @@ std::vector<grasps::GraspRecord> synthesize_candidates(const fs::path& cache_roo
     LoadedHand h = load_hand(data_dir, hand);
     for (const auto& object : objects) {
       auto model = object_model(cache_root, data_dir, object);
-      synth::SynthOptions so = opt.synth;
-      so.jobs = opt.jobs;
-      synth::GraspSynthesizer synthesizer(h.model, h.functional, model, so);
+      synth::GraspSynthesizer synthesizer(h.model, h.functional, model, synth_options(opt));
       auto c = synthesizer.generate(n, hash64(hand + "." + object + "|baseline|" + std::to_string(opt.seed)));
       out.insert(out.end(), c.begin(), c.end());
       bar.tick();
