@@ -39,10 +39,11 @@ void generate_sweep(const Globals& g, GenerateOptions o, std::vector<std::string
   std::vector<grasps::GraspRecord> all;
   model::GenerateTiming t{0, 0, 0};
   Progress bar("generate", hands.size() * objects.size());
+  const uint64_t seed = o.seed;
   for (const auto& hand : hands)
     for (const auto& object : objects) {
       o.hand = hand, o.object = object, o.out.clear();
-      o.seed = hash64(hand + "|" + object + "|" + std::to_string(o.seed));
+      o.seed = hash64(hand + "|" + object + "|" + std::to_string(seed));  // a pair's seed: the base seed and the pair only
       GenerateResult r = run_generate_stage(g.cache_dir(), data, o);
       for (auto& rec : r.grasps) {
         if (!method.empty()) rec.method = method + (o.refine ? "+refine" : "");
