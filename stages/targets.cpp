@@ -1,9 +1,13 @@
 #include "stages/targets.hpp"
 
+#include <algorithm>
+#include <array>
 #include <map>
 
 #include "datasets/grasps/text_io.hpp"
 #include "datasets/hand/hand_registry.hpp"
+#include "models/funco/realiser.hpp"
+#include "models/nn/tensor.hpp"
 #include "pipeline/core/cache.hpp"
 #include "pipeline/core/io.hpp"
 #include "stages/hands.hpp"
@@ -89,6 +93,31 @@ std::vector<TargetSet> run_targets_stage(const fs::path& cache_root, const fs::p
     save_target_set(cache.path(item), t);
     cache.commit(item, key, {cache.path(item)});
     out.push_back(std::move(t));
+  }
+  return out;
+}
+
+std::vector<grasps::GraspRecord> realise_targets(const fs::path& data_dir, const TargetSet& t, int max_grasps, uint64_t seed,
+                                                 std::vector<double>* ik_rms) {
+  LoadedHand hand = load_hand(data_dir, t.hand);
+  HandTensors tensors = make_hand_tensors(hand.model, hand.functional);  // the generator's (16 refs, seed 1)
+  PartRealiser realiser(hand.model, hand.functional, tensors);
+  const size_t n = t.targets.size(), take = max_grasps > 0 ? std::min(n, size_t(max_grasps)) : n;
+  std::vector<grasps::GraspRecord> out;
+  nn::Rng rng(seed);
+  std::array<float, kSlots * kStateDim> x0;
+  for (size_t j = 0; j < take; ++j) {
+    const size_t i = j * n / take;
+    const int k = int(rng.randint(tensors.references));
+    const double scale = t.object_scales[size_t(t.object_of[i])];
+    target_to_x0(t.targets[i], tensors, k, scale, x0.data());
+    double rms = 0;
+    grasps::GraspRecord r = realiser.realise(x0.data(), k, scale, &rms);
+    r.object = t.objects[size_t(t.object_of[i])];
+    r.method = "targets+ik";
+    r.seed = int64_t(seed);
+    if (ik_rms) ik_rms->push_back(rms);
+    out.push_back(std::move(r));
   }
   return out;
 }

@@ -6,6 +6,7 @@
 #include <string>
 #include <vector>
 
+#include "datasets/grasps/record.hpp"
 #include "models/hand/targets.hpp"
 
 namespace funco {
@@ -25,6 +26,13 @@ using ObjectScaleFn = std::function<double(const std::string& object)>;
 std::vector<TargetSet> run_targets_stage(const std::filesystem::path& cache_root, const std::filesystem::path& data_dir,
                                          const std::filesystem::path& grasp_file, const ObjectScaleFn& object_scale,
                                          bool force = false);
+
+// Round trip of the representation (DESIGN §6, §11) without a model: each of up to `max_grasps` targets
+// (evenly strided; 0 = all) → x0 against a reference drawn per grasp from `seed` → the generator's IK → a grasp
+// record (method "targets+ik"). Simulating those against the originals measures how much of a hand's data the
+// state + IK can represent: the ceiling of a perfect denoiser. `ik_rms` (optional) gets each solve's fit (m).
+std::vector<grasps::GraspRecord> realise_targets(const std::filesystem::path& data_dir, const TargetSet& t,
+                                                 int max_grasps, uint64_t seed, std::vector<double>* ik_rms = nullptr);
 
 void save_target_set(const std::filesystem::path& path, const TargetSet& t);
 TargetSet load_target_set(const std::filesystem::path& path);  // CorruptCache on damage

@@ -8,7 +8,7 @@
 
 #include "datasets/grasps/record.hpp"
 #include "models/funco/diffusion.hpp"
-#include "models/hand/ik.hpp"
+#include "models/funco/realiser.hpp"
 #include "models/nn/vqvae.hpp"
 
 namespace funco::model {
@@ -35,20 +35,14 @@ class Generator {
 
   // n grasps on the object given by its cloud [N, 3] (object frame, m) and scale (m, bounding radius).
   Generated generate(const Tensor& cloud, double object_scale, const std::string& object_name, int64_t n, uint64_t seed);
-  // The IK step alone (x0 → record), exposed for tests.
-  grasps::GraspRecord realise(const float* x0, int reference, double object_scale, double* rms);
 
  private:
   const FuncoModel& model_;
   const nn::VqVae& vq_;
-  const HandModel& m_;
-  const FunctionalHand& fh_;
   const HandTensors& t_;
   HandInput input_;
   Schedule sched_;
-  IkSolver ik_;
-  std::vector<Pose> wrist_at_ref_;  // wrist part pose relative to the root at each reference configuration
-  std::vector<int> part_slot_;
+  PartRealiser realiser_;
 };
 
 }  // namespace funco::model

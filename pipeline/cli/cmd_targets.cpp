@@ -1,7 +1,9 @@
 // `funco targets --grasps FILE`: per-grasp part poses for training (cached per grasp file and hand).
+#include <cstdio>
 #include <map>
 #include <sstream>
 
+#include "datasets/grasps/text_io.hpp"
 #include "datasets/object/object_cache.hpp"
 #include "pipeline/cli/command.hpp"
 #include "stages/targets.hpp"
@@ -12,8 +14,16 @@ namespace {
 Registrar targets_cmd("targets", "grasp file -> cached part-pose targets per hand (DESIGN §6)", [](CLI::App& sub, Globals& g) {
   static std::string file;
   static bool force = false;
+  static std::string realise;
+  static int per_hand = 0;
+  static uint64_t seed = 1;
   sub.add_option("--grasps", file, "grasp file (.csv, .jsonl, .fgs, D(R,O) .pt)")->required();
   sub.add_flag("--force", force, "rebuild even when the cache is fresh");
+  sub.add_option("--realise", realise,
+                 "also write each target round-tripped through x0 and the generator's IK (method targets+ik) to this "
+                 "grasp file: `funco eval` on it is the ceiling of a perfect denoiser");
+  sub.add_option("--per-hand", per_hand, "with --realise: at most this many grasps per hand, evenly strided (0 = all)");
+  sub.add_option("--seed", seed, "with --realise: seed of the reference configuration drawn per grasp");
   sub.callback([&g] {
     std::filesystem::path data = g.optional_data_dir();
     std::map<std::string, double> scales;
@@ -30,6 +40,24 @@ Registrar targets_cmd("targets", "grasp file -> cached part-pose targets per han
                                             {"objects", int(t.objects.size())}, {"rebuilt", t.rebuilt}});
       text << t.hand << ": " << t.targets.size() << " grasps on " << t.objects.size() << " objects ("
            << (t.rebuilt ? "built" : "cached") << ")\n";
+    }
+    if (!realise.empty()) {
+      std::vector<grasps::GraspRecord> all;
+      for (auto& t : sets) {
+        std::vector<double> rms;
+        for (auto& r : realise_targets(g.data_dir(), t, per_hand, seed, &rms)) all.push_back(std::move(r));
+        double mean = 0, worst = 0;
+        for (double e : rms) mean += e / double(std::max<size_t>(1, rms.size())), worst = std::max(worst, e);
+        for (auto& h : out["hands"])
+          if (h["hand"] == t.hand) h["realised"] = {{"grasps", rms.size()}, {"ik_rms_mean_m", mean}, {"ik_rms_max_m", worst}};
+        char buf[160];
+        std::snprintf(buf, sizeof buf, "%s: %zu realised, IK rms mean %.2f mm, max %.2f mm\n", t.hand.c_str(), rms.size(),
+                      mean * 1e3, worst * 1e3);
+        text << buf;
+      }
+      grasps::write_grasps(realise, all);
+      out["realised"] = realise;
+      text << "-> " << realise << "\n";
     }
     emit(g, out, text.str());
   });

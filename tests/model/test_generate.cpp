@@ -37,9 +37,7 @@ double worst_distance(const std::vector<Eigen::Vector3d>& a, const std::vector<E
 
 TEST(Generate, RealisationRecoversAKnownGrasp) {
   fixture::HandFixture f;
-  FuncoModel model(tiny_config());
-  nn::VqVae vq(nn::VqVaeConfig{});
-  Generator gen(model, vq, f.hand.model, f.hand.functional, f.tensors);
+  PartRealiser realiser(f.hand.model, f.hand.functional, f.tensors);
   auto [T, q] = fixture::centred_grasp(f);
   FkWorkspace ws(f.hand.model);
   GraspTarget g = grasp_target(f.hand.model, f.hand.functional, T, q, ws);
@@ -47,7 +45,7 @@ TEST(Generate, RealisationRecoversAKnownGrasp) {
     std::array<float, kSlots * kStateDim> x0;
     target_to_x0(g, f.tensors, k, 0.05, x0.data());
     double rms = 1;
-    grasps::GraspRecord r = gen.realise(x0.data(), k, 0.05, &rms);
+    grasps::GraspRecord r = realiser.realise(x0.data(), k, 0.05, &rms);
     EXPECT_LT(rms, 1e-3) << "reference " << k;
     EXPECT_LT(worst_distance(part_origins(f.hand, Pose::from(r.T_w), r.q), part_origins(f.hand, T, q)), 2e-3);
     EXPECT_EQ(r.method, "funco");

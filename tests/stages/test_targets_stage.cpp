@@ -74,3 +74,32 @@ TEST(TargetsStage, WrongJointCountNamesTheRecord) {
         << e.what();
   }
 }
+
+// The representation round trip (x0 against a random reference → IK) puts every part back where it was.
+TEST(TargetsStage, RealisedTargetsPutThePartsBack) {
+  fs::path dir = make_temp_dir("targets_realise");
+  auto records = parametric_grasps(6);
+  grasps::write_grasps(dir / "g.csv", records);
+  auto sets = run_targets_stage(dir / "cache", {}, dir / "g.csv", [](const std::string&) { return 0.05; });
+  std::vector<double> rms;
+  auto back = realise_targets({}, sets[0], 3, 7, &rms);
+  ASSERT_EQ(back.size(), 3u);
+  ASSERT_EQ(rms.size(), 3u);
+  LoadedHand h = load_hand({}, "parametric");
+  FkWorkspace ws(h.model);
+  auto origins = [&](const grasps::GraspRecord& r) {
+    forward_kinematics(h.model, Pose::from(r.T_w), r.q, ws);
+    std::vector<Pose> world;
+    part_poses(h.functional, ws, world);
+    return world;
+  };
+  for (size_t j = 0; j < back.size(); ++j) {
+    const auto& orig = records[j * 2];  // evenly strided: 0, 2, 4
+    EXPECT_EQ(back[j].object, orig.object);
+    EXPECT_EQ(back[j].method, "targets+ik");
+    EXPECT_LT(rms[j], 1e-3);
+    auto a = origins(back[j]), b = origins(orig);
+    ASSERT_EQ(a.size(), b.size());
+    for (size_t p = 0; p < a.size(); ++p) EXPECT_LT((a[p].t - b[p].t).norm(), 2e-3) << "grasp " << j << " part " << p;
+  }
+}
