@@ -2,7 +2,9 @@
 
 #include "stages/simulate.hpp"
 
+#include <algorithm>
 #include <chrono>
+#include <map>
 #include <cmath>
 #include <optional>
 #include <sstream>
@@ -70,47 +72,94 @@ nn::Tensor read_point_cloud(const fs::path& path) {
 
 fs::path default_model_checkpoint() { return fs::path(FUNCO_SOURCE_DIR) / "models" / "checkpoints" / "funco_cpu.ckpt"; }
 
-GenerateResult run_generate_stage(const fs::path& cache_root, const fs::path& data_dir, const GenerateOptions& opt) {
+static void check_options(const GenerateOptions& opt) {
   if (opt.n < 1) fail_input("--n", "must be at least 1");
   if (opt.object.empty() == opt.cloud.empty()) fail_input("--object/--cloud", "give exactly one of them");
-  nn::set_num_threads(opt.jobs);
-  model::LoadedFunco ck = model::load_funco_checkpoint(opt.ckpt);
-  LoadedHand hand = load_hand(data_dir, opt.hand);
-  HandTensors tensors = make_hand_tensors(hand.model, hand.functional);  // the cached defaults (16 refs, seed 1)
-  nn::Tensor cloud;
-  double scale = 0;
-  std::string name = opt.name;
-  std::optional<object::ObjectModel> object;  // with --object (its SDF serves --refine)
-  if (!opt.object.empty()) {
-    object = object_model(cache_root, data_dir, opt.object);  // cached object or analytic shape
-    cloud = model::strided_cloud(object->samples.points, ck.vqvae->config().num_points);
-    scale = object->scale;
-    if (name.empty()) name = opt.object;
-  } else {
-    nn::Tensor raw = read_point_cloud(opt.cloud);
-    for (int64_t i = 0; i < raw.size(0); ++i)
-      scale = std::max(scale, std::sqrt(double(raw.data()[i * 3]) * raw.data()[i * 3] + double(raw.data()[i * 3 + 1]) * raw.data()[i * 3 + 1] +
-                                        double(raw.data()[i * 3 + 2]) * raw.data()[i * 3 + 2]));
-    std::vector<float> v(raw.data(), raw.data() + raw.numel());
-    cloud = model::strided_cloud(v, ck.vqvae->config().num_points);
-    if (name.empty()) name = "cloud+" + opt.cloud.stem().string();
-    if (!(scale > 1e-4)) fail_input(opt.cloud.string(), "the cloud has no extent about the origin");
+}
+
+struct GenerateSession::Impl {
+  struct Hand {
+    LoadedHand loaded;
+    HandTensors tensors;
+    std::unique_ptr<model::Generator> gen;
+  };
+  struct Object {
+    std::optional<object::ObjectModel> model;  // with --object (its SDF serves --refine)
+    nn::Tensor cloud;
+    double scale = 0;
+  };
+  fs::path cache_root, data_dir;
+  int jobs = 0;
+  model::LoadedFunco ck;
+  std::map<std::string, std::unique_ptr<Hand>> hands;
+  std::map<std::string, Object> objects;  // by --object name
+
+  Hand& hand(const std::string& name) {
+    auto& h = hands[name];
+    if (!h) {
+      auto fresh = std::make_unique<Hand>();
+      fresh->loaded = load_hand(data_dir, name);
+      fresh->tensors = make_hand_tensors(fresh->loaded.model, fresh->loaded.functional);  // the cached defaults (16 refs, seed 1)
+      fresh->gen = std::make_unique<model::Generator>(*ck.model, *ck.vqvae, fresh->loaded.model, fresh->loaded.functional,
+                                                      fresh->tensors);
+      h = std::move(fresh);
+    }
+    return *h;
   }
-  model::Generator gen(*ck.model, *ck.vqvae, hand.model, hand.functional, tensors);
-  model::Generated g = gen.generate(cloud, scale, name, opt.n, opt.seed);
+
+  const Object& object(const std::string& name) {
+    auto it = objects.find(name);
+    if (it != objects.end()) return it->second;
+    Object o;
+    o.model = object_model(cache_root, data_dir, name);  // cached object or analytic shape
+    o.cloud = model::strided_cloud(o.model->samples.points, ck.vqvae->config().num_points);
+    o.scale = o.model->scale;
+    return objects.emplace(name, std::move(o)).first->second;
+  }
+
+  Object cloud_object(const fs::path& file) const {
+    nn::Tensor raw = read_point_cloud(file);
+    Object o;
+    for (int64_t i = 0; i < raw.size(0); ++i) {
+      const float* p = raw.data() + i * 3;
+      o.scale = std::max(o.scale, std::sqrt(double(p[0]) * p[0] + double(p[1]) * p[1] + double(p[2]) * p[2]));
+    }
+    if (!(o.scale > 1e-4)) fail_input(file.string(), "the cloud has no extent about the origin");
+    std::vector<float> v(raw.data(), raw.data() + raw.numel());
+    o.cloud = model::strided_cloud(v, ck.vqvae->config().num_points);
+    return o;
+  }
+};
+
+GenerateSession::GenerateSession(const fs::path& cache_root, const fs::path& data_dir, const fs::path& ckpt, int jobs)
+    : impl_(std::make_unique<Impl>()) {
+  impl_->cache_root = cache_root, impl_->data_dir = data_dir, impl_->jobs = jobs;
+  nn::set_num_threads(jobs);
+  impl_->ck = model::load_funco_checkpoint(ckpt);
+}
+
+GenerateSession::~GenerateSession() = default;
+
+GenerateResult GenerateSession::run(const GenerateOptions& opt) {
+  check_options(opt);
+  Impl::Hand& hand = impl_->hand(opt.hand);
+  Impl::Object from_cloud;
+  const Impl::Object& obj = opt.object.empty() ? (from_cloud = impl_->cloud_object(opt.cloud)) : impl_->object(opt.object);
+  const std::string name = !opt.name.empty() ? opt.name : !opt.object.empty() ? opt.object : "cloud+" + opt.cloud.stem().string();
+  model::Generated g = hand.gen->generate(obj.cloud, obj.scale, name, opt.n, opt.seed);
   GenerateResult r;
   r.grasps = std::move(g.records);
   r.ik_rms = std::move(g.ik_rms);
   r.timing = g.timing;
-  r.cloud_points = cloud.size(0);
-  r.object_scale = scale;
+  r.cloud_points = obj.cloud.size(0);
+  r.object_scale = obj.scale;
   if (opt.refine) {
     // Not the paper's method: the synthesiser's LM refinement (contact, force closure, penetration, self,
     // limits) started from each generated grasp. Needs the object's SDF.
-    if (!object) fail_input("--refine", "needs --object (the object's SDF), not --cloud");
+    if (!obj.model) fail_input("--refine", "needs --object (the object's SDF), not --cloud");
     synth::SynthOptions so;
-    so.jobs = opt.jobs;
-    const synth::GraspSynthesizer syn(hand.model, hand.functional, *object, so);
+    so.jobs = impl_->jobs;
+    const synth::GraspSynthesizer syn(hand.loaded.model, hand.loaded.functional, *obj.model, so);
     auto t0 = std::chrono::steady_clock::now();
     for (auto& rec : r.grasps) {
       rec = syn.refine(rec);
@@ -120,6 +169,11 @@ GenerateResult run_generate_stage(const fs::path& cache_root, const fs::path& da
   }
   if (!opt.out.empty()) grasps::write_grasps(opt.out, r.grasps);
   return r;
+}
+
+GenerateResult run_generate_stage(const fs::path& cache_root, const fs::path& data_dir, const GenerateOptions& opt) {
+  check_options(opt);  // before loading the checkpoint
+  return GenerateSession(cache_root, data_dir, opt.ckpt, opt.jobs).run(opt);
 }
 
 }  // namespace funco

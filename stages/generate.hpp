@@ -2,6 +2,7 @@
 // `generate` stage: a trained FunCo checkpoint + any annotated hand + an object (from the object cache or a
 // point-cloud file) → N grasps (GraspRecord, method "funco") written atomically, with a timing breakdown.
 #include <filesystem>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -42,6 +43,22 @@ nn::Tensor read_point_cloud(const std::filesystem::path& path);
 // The committed `cpu` checkpoint (models/checkpoints/funco_cpu.ckpt, reproduced by `make train`).
 std::filesystem::path default_model_checkpoint();
 
+// The checkpoint loaded once; hands (model, tensors, generator) and objects loaded on first use and kept, so a
+// sweep over hands × objects (or the demo) loads each once, not once per pair. Not thread-safe.
+class GenerateSession {
+ public:
+  GenerateSession(const std::filesystem::path& cache_root, const std::filesystem::path& data_dir,
+                  const std::filesystem::path& ckpt, int jobs);
+  ~GenerateSession();
+  // Everything of `opt` but ckpt and jobs (the session's).
+  GenerateResult run(const GenerateOptions& opt);
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+// One run in its own session.
 GenerateResult run_generate_stage(const std::filesystem::path& cache_root, const std::filesystem::path& data_dir,
                                   const GenerateOptions& opt);
 

@@ -43,10 +43,11 @@ void generated_section(const Globals& g, const fs::path& data, const fs::path& d
   }
   std::vector<grasps::GraspRecord> all;
   md << "| hand | | object | grasps | encode (ms) | diffusion (ms) | IK (ms) |\n|---|---|---|---|---|---|---|\n";
+  GenerateSession session(g.cache_dir(), data, ckpt, g.jobs);
   for (const auto& [hand, kind] : runs) {
     GenerateOptions o;
     o.hand = hand, o.object = object, o.n = 8, o.ckpt = ckpt, o.jobs = g.jobs;
-    GenerateResult r = run_generate_stage(g.cache_dir(), data, o);
+    GenerateResult r = session.run(o);
     const auto& t = r.timing;
     const double n = double(r.grasps.size());
     md << "| " << hand << " | " << kind << " | " << object << " | " << r.grasps.size() << " | " << 1e3 * t.encode / n

@@ -40,11 +40,12 @@ void generate_sweep(const Globals& g, GenerateOptions o, std::vector<std::string
   model::GenerateTiming t{0, 0, 0};
   Progress bar("generate", hands.size() * objects.size());
   const uint64_t seed = o.seed;
+  GenerateSession session(g.cache_dir(), data, o.ckpt, o.jobs);
   for (const auto& hand : hands)
     for (const auto& object : objects) {
       o.hand = hand, o.object = object, o.out.clear();
       o.seed = hash64(hand + "|" + object + "|" + std::to_string(seed));  // a pair's seed: the base seed and the pair only
-      GenerateResult r = run_generate_stage(g.cache_dir(), data, o);
+      GenerateResult r = session.run(o);
       for (auto& rec : r.grasps) {
         if (!method.empty()) rec.method = method + (o.refine ? "+refine" : "");
         all.push_back(std::move(rec));
