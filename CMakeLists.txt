@@ -13,6 +13,8 @@ add_compile_options(-Wall -Wextra -Wno-unused-parameter)
 # GCC 12 reports "may be used uninitialized" inside its own AVX-512 intrinsics when Eigen inlines them
 # (GCC bug 105593): noise on every Eigen-heavy file.
 add_compile_options(-Wno-maybe-uninitialized)
+# The same bug as a definite -Wuninitialized in Eigen's vectorised exp/log (ops_elementwise.cpp only).
+set_source_files_properties(${CMAKE_SOURCE_DIR}/models/nn/ops_elementwise.cpp PROPERTIES COMPILE_OPTIONS -Wno-uninitialized)
 
 find_package(Eigen3 REQUIRED NO_MODULE)
 find_package(urdfdom REQUIRED)

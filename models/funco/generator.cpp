@@ -1,6 +1,7 @@
 #include "models/funco/generator.hpp"
 
 #include <chrono>
+#include <optional>
 #include <stdexcept>
 
 #include "models/funco/object_input.hpp"
@@ -23,6 +24,8 @@ Generated Generator::generate(const Tensor& cloud, double object_scale, const st
   if (n < 1) throw std::invalid_argument("Generator: n must be >= 1");
   Generated out;
   nn::Rng rng(seed);
+  std::optional<nn::PackedWeights::Use> packed;  // each weight packed once, reused by every step and call
+  if (packed_on_) packed.emplace(packed_);
   auto t0 = std::chrono::steady_clock::now();
   Conditioning cond;
   {

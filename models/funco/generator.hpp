@@ -9,6 +9,7 @@
 #include "datasets/grasps/record.hpp"
 #include "models/funco/diffusion.hpp"
 #include "models/funco/realiser.hpp"
+#include "models/nn/packed_weights.hpp"
 #include "models/nn/vqvae.hpp"
 
 namespace funco::model {
@@ -35,6 +36,8 @@ class Generator {
 
   // n grasps on the object given by its cloud [N, 3] (object frame, m) and scale (m, bounding radius).
   Generated generate(const Tensor& cloud, double object_scale, const std::string& object_name, int64_t n, uint64_t seed);
+  // Off: every linear op through the plain GEMM (the baseline `funco bench generate` measures against).
+  void set_packed_weights(bool on) { packed_on_ = on; }
 
  private:
   const FuncoModel& model_;
@@ -43,6 +46,8 @@ class Generator {
   HandInput input_;
   Schedule sched_;
   PartRealiser realiser_;
+  nn::PackedWeights packed_;  // the model's weights, packed on first use (they must not change meanwhile)
+  bool packed_on_ = true;
 };
 
 }  // namespace funco::model

@@ -31,6 +31,7 @@ struct Node {
   Tensor value;
   Tensor grad;  // undefined until something flows in
   bool requires_grad = false;
+  uint64_t version = 0;  // bumped by Var::mutable_value() (in-place edits: optimisers, loading)
   const char* op = "leaf";
   std::vector<NodePtr> parents;
   // Receives d(loss)/d(value) and accumulates into the parents through acc().
@@ -47,7 +48,10 @@ class Var {
 
   bool defined() const { return n_ != nullptr; }
   const Tensor& value() const { return n_->value; }
-  Tensor& mutable_value() { return n_->value; }  // for optimisers / loading: edit in place
+  Tensor& mutable_value() {  // for optimisers / loading: edit in place (through this, so caches see the edit)
+    ++n_->version;
+    return n_->value;
+  }
   const Tensor& grad() const { return n_->grad; }
   Tensor& mutable_grad() { return n_->grad; }
   bool requires_grad() const { return n_ && n_->requires_grad; }

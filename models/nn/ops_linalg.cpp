@@ -1,6 +1,7 @@
 // matmul (batched, broadcast, view-aware) and the fused linear layer op.
 #include <stdexcept>
 
+#include "models/nn/packed_weights.hpp"
 #include "models/nn/kernels.hpp"
 #include "models/nn/ops.hpp"
 
@@ -148,10 +149,15 @@ Var linear(const Var& x, const Var& W, const Var& b) {
     Tensor bv = b.value().contiguous();  // held: the pointer must outlive the copy loop
     const float* pb = bv.data();
     for (int64_t r = 0; r < P; ++r) std::copy(pb, pb + outd, y.data() + r * outd);
-    kern::gemm(false, true, P, outd, in, 1.f, xv.data(), in, wv.data(), in, 1.f, y.data(), outd);
   } else {
-    kern::gemm(false, true, P, outd, in, 1.f, xv.data(), in, wv.data(), in, 0.f, y.data(), outd);
+    y.fill_(0.f);
   }
+  // A parameter weight while a PackedWeights cache is in use: multiply with its packed copy.
+  const kern::PackedWeight* packed = outd >= 8 ? PackedWeights::lookup(W) : nullptr;
+  if (packed)
+    kern::gemm_packed(P, xv.data(), in, *packed, y.data(), outd);
+  else
+    kern::gemm(false, true, P, outd, in, 1.f, xv.data(), in, wv.data(), in, 1.f, y.data(), outd);
   std::vector<Var> inputs{x, W};
   if (b.defined()) inputs.push_back(b);
   return make_result("linear", y, inputs, [xv, wv, P, in, outd, has_b = b.defined()](Node& n, const Tensor& g0) {

@@ -101,6 +101,18 @@ Var softmax_dim(const Var& a, int64_t dim, const Tensor& mask, bool logmode) {
 Var softmax(const Var& a, int64_t dim, const Tensor& mask) { return softmax_dim(a, dim, mask, false); }
 Var log_softmax(const Var& a, int64_t dim, const Tensor& mask) { return softmax_dim(a, dim, mask, true); }
 
+// Σ_j f(j) over [0, n) in double with 8 independent partial sums (a fixed order: deterministic, and 8 adds in
+// flight instead of one dependent chain).
+template <class F>
+static double sum8(int64_t n, F f) {
+  double acc[8] = {0, 0, 0, 0, 0, 0, 0, 0};
+  int64_t j = 0;
+  for (; j + 8 <= n; j += 8)
+    for (int k = 0; k < 8; ++k) acc[k] += f(j + k);
+  for (; j < n; ++j) acc[0] += f(j);
+  return ((acc[0] + acc[1]) + (acc[2] + acc[3])) + ((acc[4] + acc[5]) + (acc[6] + acc[7]));
+}
+
 Var layer_norm(const Var& x, const Var& gamma, const Var& beta, float eps) {
   OpTimer t("layer_norm");
   if (x.dim() < 1 || gamma.dim() != 1 || beta.dim() != 1 || gamma.size(0) != x.size(-1) || beta.size(0) != x.size(-1))
@@ -117,10 +129,8 @@ Var layer_norm(const Var& x, const Var& gamma, const Var& beta, float eps) {
 #pragma omp parallel for if (xv.numel() >= (1 << 15)) num_threads(num_threads()) schedule(static)
   for (int64_t r = 0; r < R; ++r) {
     const float* xr = px + r * D;
-    double s = 0, s2 = 0;
-    for (int64_t j = 0; j < D; ++j) s += xr[j];
-    const double mu = s / double(D);
-    for (int64_t j = 0; j < D; ++j) s2 += (xr[j] - mu) * (xr[j] - mu);
+    const double mu = sum8(D, [&](int64_t j) { return double(xr[j]); }) / double(D);
+    const double s2 = sum8(D, [&](int64_t j) { return (xr[j] - mu) * (xr[j] - mu); });
     const float rs = float(1.0 / std::sqrt(s2 / double(D) + eps));
     pr[r] = rs;
     for (int64_t j = 0; j < D; ++j) {
@@ -138,12 +148,8 @@ Var layer_norm(const Var& x, const Var& gamma, const Var& beta, float eps) {
 #pragma omp parallel for if (xhat.numel() >= (1 << 15)) num_threads(num_threads()) schedule(static)
       for (int64_t r = 0; r < R; ++r) {
         const float *gr = pg + r * D, *hr = ph + r * D;
-        double m1 = 0, m2 = 0;
-        for (int64_t j = 0; j < D; ++j) {
-          float dh = gr[j] * pw[j];
-          m1 += dh;
-          m2 += dh * hr[j];
-        }
+        const double m1 = sum8(D, [&](int64_t j) { return double(gr[j] * pw[j]); });
+        const double m2 = sum8(D, [&](int64_t j) { return double(gr[j] * pw[j]) * hr[j]; });
         const float a = float(m1 / D), b = float(m2 / D);
         for (int64_t j = 0; j < D; ++j) po[r * D + j] = pr[r] * (gr[j] * pw[j] - a - hr[j] * b);
       }

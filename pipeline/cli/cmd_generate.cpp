@@ -152,17 +152,39 @@ std::vector<BenchResult> bench_generate(const Globals& g) {
     model::Generator gen(net, vq, hand.model, hand.functional, tensors);
     gen.generate(cloud, 0.05, "bench+sphere", 1, 1);  // warm-up (buffer pool, caches)
     model::GenerateTiming best{1e30, 1e30, 1e30};
-    double best_total = 1e30;
+    double best_total = 1e30, best_plain = 1e30;  // plain: every linear through Eigen's GEMM (the baseline)
     uint64_t flops = 0;
-    for (int r = 0; r < 5; ++r) {
-      nn::reset_flop_count();
-      model::Generated o = gen.generate(cloud, 0.05, "bench+sphere", 1, uint64_t(r + 2));
-      flops = nn::flop_count();
-      double tot = o.timing.encode + o.timing.diffusion + o.timing.ik;
-      if (tot < best_total) best_total = tot, best = o.timing;
+    for (int r = 0; r < 5; ++r)
+      for (bool plain : {true, false}) {  // interleaved, so both see the same machine
+        gen.set_packed_weights(!plain);
+        nn::reset_flop_count();
+        model::Generated o = gen.generate(cloud, 0.05, "bench+sphere", 1, uint64_t(r + 2));
+        double tot = o.timing.encode + o.timing.diffusion + o.timing.ik;
+        if (plain) {
+          best_plain = std::min(best_plain, tot);
+          continue;
+        }
+        flops = nn::flop_count();
+        if (tot < best_total) best_total = tot, best = o.timing;
+      }
+    gen.set_packed_weights(true);
+    {  // where batch-1 time goes: the engine's per-op profile of one more run, largest first
+      nn::profile_reset();
+      nn::set_profiling(true);
+      gen.generate(cloud, 0.05, "bench+sphere", 1, 9);
+      nn::set_profiling(false);
+      std::vector<std::pair<double, std::string>> ops;
+      double total = 0;
+      for (auto& [name, pr] : nn::profile_snapshot()) ops.push_back({pr.seconds, name + " x" + std::to_string(pr.calls)}), total += pr.seconds;
+      std::sort(ops.rbegin(), ops.rend());
+      std::fprintf(stderr, "  %s batch-1 op profile (%.4f s in ops):", cname, total);
+      for (size_t i = 0; i < std::min<size_t>(ops.size(), 8); ++i)
+        std::fprintf(stderr, " %s %.0f%%;", ops[i].second.c_str(), 100 * ops[i].first / total);
+      std::fprintf(stderr, "\n");
     }
     std::string p = std::string(cname) + "_";
     out.push_back({p + "batch1_seconds_per_grasp", best_total, "s", target, best_total / target});
+    out.push_back({p + "batch1_plain_gemm_seconds_per_grasp", best_plain, "s", best_total, best_plain / best_total});
     out.push_back({p + "batch1_encode_seconds", best.encode, "s", best_total, best.encode / best_total});
     out.push_back({p + "batch1_diffusion_seconds", best.diffusion, "s", best_total, best.diffusion / best_total});
     out.push_back({p + "batch1_ik_seconds", best.ik, "s", best_total, best.ik / best_total});
@@ -177,9 +199,9 @@ std::vector<BenchResult> bench_generate(const Globals& g) {
     const double rate100 = double(nn::flop_count()) / 1e9 / (o.timing.encode + o.timing.diffusion);
     out.push_back({p + "batch100_grasps_per_second", 100.0 / s, "grasp/s", 1.0 / best_total, (100.0 / s) * best_total});
     out.push_back({p + "batch100_gflops", rate100, "GFLOP/s", peak, rate100 / peak});
-    std::fprintf(stderr, "  %s: %lld parameters, batch 1 %.4f s/grasp (encode %.4f, diffusion %.4f, IK %.5f), %.2f GFLOP; batch 100 %.1f grasp/s\n",
-                 cname, (long long)net.num_parameters(), best_total, best.encode, best.diffusion, best.ik, double(flops) / 1e9,
-                 100.0 / s);
+    std::fprintf(stderr, "  %s: %lld parameters, batch 1 %.4f s/grasp (encode %.4f, diffusion %.4f, IK %.5f; plain GEMM %.4f), %.2f GFLOP; batch 100 %.1f grasp/s\n",
+                 cname, (long long)net.num_parameters(), best_total, best.encode, best.diffusion, best.ik, best_plain,
+                 double(flops) / 1e9, 100.0 / s);
     // Training throughput: one Adam step on batch × timesteps rows (the config's timesteps, 8 grasps).
     {
       model::HandInput hi = model::make_hand_input(tensors, cfg);
