@@ -1,5 +1,7 @@
 #include "stages/train.hpp"
 
+#include "stages/simulate.hpp"
+
 #include "stages/vqvae.hpp"
 
 #include <algorithm>
@@ -163,17 +165,24 @@ TrainResult run_train_stage(const fs::path& cache_root, const fs::path& data_dir
 
   // ---- frozen object encoder
   std::unique_ptr<nn::VqVae> vq;
-  std::unique_ptr<model::LoadedFunco> resumed;
-  if (fs::exists(ckpt)) {
-    resumed = std::make_unique<model::LoadedFunco>(model::load_funco_checkpoint(ckpt));
-    nlohmann::json a = nlohmann::json::parse(resumed->config.to_json()), b = nlohmann::json::parse(cfg.to_json());
+  std::unique_ptr<model::LoadedFunco> resumed, init;  // resumed: this run's last.ckpt; init: a warm start
+  auto load_same_config = [&](const fs::path& path) {
+    auto l = std::make_unique<model::LoadedFunco>(model::load_funco_checkpoint(path));
+    nlohmann::json a = nlohmann::json::parse(l->config.to_json()), b = nlohmann::json::parse(cfg.to_json());
     a.erase("epochs"), b.erase("epochs"), b["object_dim"] = a["object_dim"];
     if (a != b)
-      fail_input(ckpt.string(), "was trained with another config ('" + resumed->config.name +
-                                    "'); resume with the same --config/--lr/--batch or use a new --out");
+      fail_input(path.string(), "was trained with another config ('" + l->config.name +
+                                    "'); use the same --config/--lr/--batch" + (path == ckpt ? " or a new --out" : ""));
+    return l;
+  };
+  if (fs::exists(ckpt)) {
+    resumed = load_same_config(ckpt);
     if (resumed->meta.value("grasps_hash", std::string()) != hex64(hash_file(opt.grasps)))
-      fail_input(ckpt.string(), "was trained on another grasp file; use a new --out");
+      fail_input(ckpt.string(), "was trained on another grasp file; use a new --out (and --init to start from it)");
     vq = std::move(resumed->vqvae);
+  } else if (!opt.init.empty()) {
+    init = load_same_config(opt.init);
+    vq = std::move(init->vqvae);
   } else if (!opt.vqvae.empty()) {
     vq = nn::VqVae::load(opt.vqvae);
   } else if (fs::exists(default_vqvae_checkpoint())) {
@@ -189,7 +198,7 @@ TrainResult run_train_stage(const fs::path& cache_root, const fs::path& data_dir
   auto load = [&](const std::string& name) -> int {
     auto it = object_index.find(name);
     if (it != object_index.end()) return it->second;
-    d.objects.push_back(std::make_unique<object::ObjectModel>(object::load_object(cache_root, data_dir, name)));
+    d.objects.push_back(std::make_unique<object::ObjectModel>(object_model(cache_root, data_dir, name)));  // cached or analytic
     return object_index[name] = int(d.objects.size() - 1);
   };
   d.sets = run_targets_stage(cache_root, data_dir, opt.grasps, [&](const std::string& n) { return d.objects[size_t(load(n))]->scale; });
@@ -226,8 +235,8 @@ TrainResult run_train_stage(const fs::path& cache_root, const fs::path& data_dir
   // ---- model + optimiser (+ resume)
   model::FuncoModel* net;
   std::unique_ptr<model::FuncoModel> fresh;
-  if (resumed) {
-    net = resumed->model.get();
+  if (resumed || init) {
+    net = (resumed ? resumed : init)->model.get();
   } else {
     fresh = std::make_unique<model::FuncoModel>(cfg);
     net = fresh.get();
@@ -245,6 +254,10 @@ TrainResult run_train_stage(const fs::path& cache_root, const fs::path& data_dir
     for (auto& e : resumed->meta.at("history")) res.history.push_back(EpochLog::from_json(e));
     res.start_epoch = resumed->meta.at("epoch").get<int64_t>();
   }
+  // Where a warm-started run came from (kept across its resumes).
+  const nlohmann::json init_meta = init ? nlohmann::json{{"checkpoint", opt.init.string()}, {"epochs", init->meta.value("epoch", 0)},
+                                                         {"grasps", init->meta.value("grasps", std::string())}}
+                                        : resumed ? resumed->meta.value("init", nlohmann::json()) : nlohmann::json();
   const model::Schedule sched(cfg);
   const std::string grasps_hash = hex64(hash_file(opt.grasps));
   const int64_t K = d.hands[0].references;
@@ -314,6 +327,7 @@ TrainResult run_train_stage(const fs::path& cache_root, const fs::path& data_dir
     for (auto& e : res.history) hist.push_back(e.to_json());
     nlohmann::json meta = {{"epoch", epoch + 1}, {"history", hist}, {"grasps", opt.grasps.string()},
                            {"grasps_hash", grasps_hash}, {"references", K}};
+    if (!init_meta.is_null()) meta["init"] = init_meta;
     model::save_funco_checkpoint(ckpt, *net, *vq, &adam, meta);  // atomic
     write_file_atomic(opt.out / "loss.csv", csv_text(res.history));
     write_png((opt.out / "loss.png").string(), loss_plot(res.history));
@@ -379,8 +393,7 @@ std::vector<grasps::GraspRecord> make_seed_grasps(const fs::path& cache_root, co
   for (const std::string& hn : opt.hands) {
     LoadedHand hand = load_hand(data_dir, hn);
     for (const std::string& on : opt.objects) {
-      auto base = std::make_shared<eval::GridShape>(
-          std::make_shared<const object::ObjectModel>(object::load_object(cache_root, data_dir, on)));
+      auto base = object_shape(cache_root, data_dir, on);
       std::vector<std::unique_ptr<eval::GraspSimulator>> sims;
       std::vector<eval::GraspInput> inputs;
       std::vector<Eigen::Matrix3d> rots;

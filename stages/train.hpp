@@ -23,6 +23,10 @@ struct TrainOptions {
   std::optional<float> lr;
   std::optional<int64_t> batch;
   std::filesystem::path vqvae;      // frozen VQ-VAE checkpoint; empty = default_vqvae_checkpoint() when present, else an untrained (seeded) one
+  // Warm start for a new run directory: the model and VQ-VAE weights of this checkpoint (same config), a fresh
+  // optimiser and epoch count (e.g. continue the committed checkpoint on a larger grasp set). Ignored when the
+  // run directory already has a last.ckpt (that is resumed).
+  std::filesystem::path init;
   int64_t max_val_rows = 320;       // validation rows (grasp × timestep), fixed noise
   int64_t steps_per_epoch = 0;      // 0: ceil(train grasps / batch)
   int jobs = 0;

@@ -23,7 +23,7 @@ std::vector<std::string> split_list(const std::string& s) {
 Registrar train_cmd("train", "train the FunCo model: --config cpu|paper|tiny|FILE --grasps F --out DIR (resumes DIR/last.ckpt)",
                     [](CLI::App& sub, Globals& g) {
   static TrainOptions o;
-  static std::string config = "cpu", grasps, out, vqvae, seeds_out, hands, objects;
+  static std::string config = "cpu", grasps, out, vqvae, init, seeds_out, hands, objects;
   static int64_t epochs = -1, batch = -1, steps = 0;
   static float lr = -1;
   static int per_object = 20;
@@ -36,6 +36,8 @@ Registrar train_cmd("train", "train the FunCo model: --config cpu|paper|tiny|FIL
   sub.add_option("--batch", batch, "override the config's batch (grasps per step)");
   sub.add_option("--steps-per-epoch", steps, "steps per epoch (default: train grasps / batch)");
   sub.add_option("--vqvae", vqvae, "frozen VQ-VAE checkpoint (default: an untrained, seeded encoder)");
+  sub.add_option("--init", init, "warm start a new --out from this checkpoint's weights (same config; fresh optimiser "
+                                 "and epochs), e.g. models/checkpoints/funco_cpu.ckpt on a larger grasp set");
   sub.add_option("--make-seeds", seeds_out, "instead of training: write seed grasps (approach grasps) to this file");
   sub.add_option("--hands", hands, "with --make-seeds: comma-separated hands");
   sub.add_option("--objects", objects, "with --make-seeds: comma-separated objects (dataset+name)");
@@ -63,7 +65,7 @@ Registrar train_cmd("train", "train the FunCo model: --config cpu|paper|tiny|FIL
       return;
     }
     if (grasps.empty() || out.empty()) throw InputError("train: give --grasps FILE and --out DIR");
-    o.config = config, o.grasps = grasps, o.out = out, o.vqvae = vqvae, o.jobs = g.jobs, o.steps_per_epoch = steps;
+    o.config = config, o.grasps = grasps, o.out = out, o.vqvae = vqvae, o.init = init, o.jobs = g.jobs, o.steps_per_epoch = steps;
     if (epochs >= 0) o.epochs = epochs;
     if (lr > 0) o.lr = lr;
     if (batch > 0) o.batch = batch;
