@@ -41,9 +41,11 @@ vqvae: build objects
 # The committed training set: synthesise + filter per hand x object; resumes where it stopped (each round of
 # candidates is cached, and a fresh clone starts from the committed set's per-pair state), so `make grasps` after an
 # interruption, or with a larger target, only runs what is missing. A first pass brings every object to
-# GRASP_FIRST_PASS per hand (object coverage early), the second to the per-hand targets (the issue's counts).
+# GRASP_FIRST_PASS per hand (object coverage early), the second to the per-hand targets: the issue's counts
+# (3,700 / 6,000 / 4,000) over 46 objects, raised for barrett and shadowhand because pairs with a low survival
+# rate stop at 400 candidates short of the target (first-pass rates predict 3,800 / 6,050 / 4,060).
 GRASP_FIRST_PASS ?= 30
-GRASP_TARGETS    ?= --hand-target allegro=84 --hand-target barrett=136 --hand-target shadowhand=91
+GRASP_TARGETS    ?= --hand-target allegro=84 --hand-target barrett=140 --hand-target shadowhand=100
 GRASP_SET        ?= datasets/synthesised/train.fgs
 grasps: build objects
 	$(RUN) grasps --build --target $(GRASP_FIRST_PASS) --out $(GRASP_SET)
