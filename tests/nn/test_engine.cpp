@@ -92,17 +92,7 @@ TEST(NnEngine, AttentionMatchesNaive) {
   mask.data()[Lk + 4] = 0;
   Tensor out = mha(Var(q), Var(c), Var(bias), mask).value();
   auto p = mha.named_parameters();  // q.weight, q.bias, k.weight, k.bias, v.*, o.*
-  auto lin = [](const Tensor& x, const Tensor& W, const Tensor& b) {
-    int64_t R = x.numel() / x.size(-1), I = W.size(1), O = W.size(0);
-    std::vector<double> y(size_t(R * O));
-    for (int64_t r = 0; r < R; ++r)
-      for (int64_t o = 0; o < O; ++o) {
-        double s = b.data()[o];
-        for (int64_t i = 0; i < I; ++i) s += double(x.data()[r * I + i]) * W.data()[o * I + i];
-        y[size_t(r * O + o)] = s;
-      }
-    return y;
-  };
+  auto lin = reference_linear;
   auto Q = lin(q, p[0].second.value(), p[1].second.value()), K = lin(c, p[2].second.value(), p[3].second.value()),
        V = lin(c, p[4].second.value(), p[5].second.value());
   std::vector<double> ctx(size_t(B * Lq * D));

@@ -8,23 +8,12 @@
 #include "models/nn/kernels.hpp"
 #include "models/nn/modules.hpp"
 #include "models/nn/packed_weights.hpp"
+#include "tests/support/gradcheck.hpp"
 
 using namespace funco::nn;
+using funco::nn::test::reference_linear;
 
 namespace {
-
-// y = x Wᵀ + b in double, x [P, in].
-std::vector<double> reference(const Tensor& x, const Tensor& W, const Tensor& b) {
-  const int64_t P = x.size(0), in = x.size(1), out = W.size(0);
-  std::vector<double> y(size_t(P * out));
-  for (int64_t i = 0; i < P; ++i)
-    for (int64_t n = 0; n < out; ++n) {
-      double s = b.data()[n];
-      for (int64_t k = 0; k < in; ++k) s += double(x.data()[i * in + k]) * W.data()[n * in + k];
-      y[size_t(i * out + n)] = s;
-    }
-  return y;
-}
 
 double worst_error(const Tensor& y, const std::vector<double>& ref) {
   double w = 0;
@@ -50,7 +39,7 @@ TEST(PackedWeights, LinearMatchesTheReferenceAtEveryBlockRemainder) {
     reset_flop_count();
     Tensor packed = lin(Var(x)).value();
     EXPECT_EQ(flop_count(), uint64_t(2 * P * in * out)) << P << "x" << in << "x" << out;
-    std::vector<double> ref = reference(x, lin.weight.value(), lin.bias.value());
+    std::vector<double> ref = reference_linear(x, lin.weight.value(), lin.bias.value());
     const double tol = 1e-5 * std::sqrt(double(in)) * 4;
     EXPECT_LT(worst_error(packed, ref), tol) << P << "x" << in << "x" << out;
     EXPECT_LT(worst_error(plain, ref), tol) << P << "x" << in << "x" << out;

@@ -79,4 +79,16 @@ Tensor rand_away_from_zero(const Shape& s, uint64_t seed, float lo, float hi) {
 }
 Tensor rand_positive(const Shape& s, uint64_t seed, float lo, float hi) { return rand_uniform(s, seed, lo, hi); }
 
+std::vector<double> reference_linear(const Tensor& x, const Tensor& W, const Tensor& b) {
+  const int64_t R = x.numel() / x.size(-1), I = W.size(1), O = W.size(0);
+  std::vector<double> y(size_t(R * O));
+  for (int64_t r = 0; r < R; ++r)
+    for (int64_t o = 0; o < O; ++o) {
+      double s = b.data()[o];
+      for (int64_t i = 0; i < I; ++i) s += double(x.data()[r * I + i]) * W.data()[o * I + i];
+      y[size_t(r * O + o)] = s;
+    }
+  return y;
+}
+
 }  // namespace funco::nn::test

@@ -32,6 +32,9 @@ Tensor rand_uniform(const Shape& s, uint64_t seed, float lo = -1.f, float hi = 1
 Tensor rand_away_from_zero(const Shape& s, uint64_t seed, float lo = 0.1f, float hi = 1.f);
 Tensor rand_positive(const Shape& s, uint64_t seed, float lo = 0.5f, float hi = 2.f);
 
+// Reference linear in double: x [..., in] · Wᵀ + b for W [out, in], row-major [rows, out].
+std::vector<double> reference_linear(const Tensor& x, const Tensor& W, const Tensor& b);
+
 }  // namespace funco::nn::test
 
 #define EXPECT_GRADCHECK(...) EXPECT_TRUE(::funco::nn::test::gradcheck(__VA_ARGS__))
