@@ -146,7 +146,10 @@ std::vector<BenchResult> bench_eval(const Globals& g) {
   int total = 0, held = 0, agree = 0;
   for (const auto& c : cases) {
     LoadedHand h = load_hand(data, c.hand);
-    auto shape = object_shape(g.cache_dir(), data, c.object);
+    std::shared_ptr<const object::ObjectModel> model;  // a real object: loaded once for the simulator and the synthesiser
+    if (!data.empty()) model = std::make_shared<const object::ObjectModel>(object_model(g.cache_dir(), data, c.object));
+    std::shared_ptr<const eval::ContactShape> shape =
+        model ? std::make_shared<eval::GridShape>(model) : object_shape(g.cache_dir(), data, c.object);
     eval::SimOptions welded, unwelded;
     welded.filter_mode = unwelded.filter_mode = true;
     unwelded.weld_held_joints = false;
@@ -161,8 +164,7 @@ std::vector<BenchResult> bench_eval(const Globals& g) {
     } else {
       synth::SynthOptions so;
       so.jobs = 1;
-      const object::ObjectModel model = object_model(g.cache_dir(), data, c.object);  // the synthesiser keeps a reference
-      synth::GraspSynthesizer syn(h.model, h.functional, model, so);
+      synth::GraspSynthesizer syn(h.model, h.functional, *model, so);
       for (auto& r : syn.generate(6, 7)) grasps.push_back({Pose::from(r.T_w), r.q});
     }
     if (grasps.empty()) continue;
