@@ -1,0 +1,61 @@
+// The generate stage without the data folder: a session that loads the checkpoint once gives the same grasps as
+// one-off runs, for an analytic object and for a point-cloud file; bad options name the problem.
+#include <gtest/gtest.h>
+
+#include <fstream>
+
+#include "models/funco/checkpoint.hpp"
+#include "models/funco/config.hpp"
+#include "models/funco/model.hpp"
+#include "models/funco/object_input.hpp"
+#include "pipeline/core/error.hpp"
+#include "pipeline/core/paths.hpp"
+#include "stages/generate.hpp"
+
+using namespace funco;
+namespace fs = std::filesystem;
+
+namespace {
+
+bool same(const std::vector<grasps::GraspRecord>& a, const std::vector<grasps::GraspRecord>& b) {
+  if (a.size() != b.size()) return false;
+  for (size_t i = 0; i < a.size(); ++i)
+    if (a[i].hand != b[i].hand || a[i].object != b[i].object || !a[i].T_w.isApprox(b[i].T_w, 0) || a[i].q != b[i].q)
+      return false;
+  return true;
+}
+
+}  // namespace
+
+TEST(GenerateStage, ASessionMatchesOneOffRunsAndReusesItsLoads) {
+  fs::path dir = make_temp_dir("generate_stage");
+  model::FuncoModel net(model::tiny_config());
+  nn::VqVae vq(nn::VqVaeConfig{});
+  model::save_funco_checkpoint(dir / "tiny.ckpt", net, vq);
+  {
+    std::ofstream cloud(dir / "ball.xyz");
+    nn::Tensor c = model::sphere_cloud(300, 0.04f);
+    for (int64_t i = 0; i < c.size(0); ++i) cloud << c.data()[i * 3] << ' ' << c.data()[i * 3 + 1] << ' ' << c.data()[i * 3 + 2] << '\n';
+  }
+  GenerateOptions box;
+  box.hand = "parametric", box.object = "shape+box", box.n = 3, box.seed = 5, box.ckpt = dir / "tiny.ckpt", box.jobs = 1;
+  GenerateOptions ball = box;
+  ball.object.clear(), ball.cloud = dir / "ball.xyz", ball.seed = 6;
+
+  GenerateSession session(dir / "cache", {}, dir / "tiny.ckpt", 1);
+  GenerateResult a1 = session.run(box), b1 = session.run(ball), a2 = session.run(box);
+  ASSERT_EQ(a1.grasps.size(), 3u);
+  EXPECT_TRUE(same(a1.grasps, a2.grasps)) << "the same options twice in one session";
+  EXPECT_TRUE(same(a1.grasps, run_generate_stage(dir / "cache", {}, box).grasps));
+  EXPECT_TRUE(same(b1.grasps, run_generate_stage(dir / "cache", {}, ball).grasps));
+  EXPECT_EQ(a1.grasps[0].object, "shape+box");
+  EXPECT_EQ(b1.grasps[0].object, "cloud+ball");
+  EXPECT_NEAR(b1.object_scale, 0.04, 1e-3);
+
+  GenerateOptions refine_cloud = ball;
+  refine_cloud.refine = true;
+  EXPECT_THROW(session.run(refine_cloud), InputError);  // --refine needs the object's SDF
+  GenerateOptions none = box;
+  none.n = 0;
+  EXPECT_THROW(session.run(none), InputError);
+}
