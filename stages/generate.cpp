@@ -146,6 +146,7 @@ GenerateResult GenerateSession::run(const GenerateOptions& opt) {
   Impl::Object from_cloud;
   const Impl::Object& obj = opt.object.empty() ? (from_cloud = impl_->cloud_object(opt.cloud)) : impl_->object(opt.object);
   const std::string name = !opt.name.empty() ? opt.name : !opt.object.empty() ? opt.object : "cloud+" + opt.cloud.stem().string();
+  hand.gen->set_noise_scale(opt.noise_scale);
   model::Generated g = hand.gen->generate(obj.cloud, obj.scale, name, opt.n, opt.seed);
   GenerateResult r;
   r.grasps = std::move(g.records);

@@ -24,6 +24,7 @@ struct GenerateOptions {
   std::filesystem::path out;   // grasp file (.csv, .jsonl, .fgs); empty = do not write
   uint64_t seed = 1;
   int jobs = 0;
+  float noise_scale = -1.f;    // DDIM injected-noise scale; < 0: the checkpoint config's (the paper's 0.2)
   bool refine = false;         // then the synthesiser's LM refinement on each grasp (method "funco+refine"; its
                                // time counts as IK); not part of the paper's method
 };

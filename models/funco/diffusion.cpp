@@ -169,9 +169,10 @@ std::vector<int64_t> ddim_timesteps(int64_t T, int64_t steps) {
   return ts;
 }
 
-Tensor ddim_sample(const FuncoModel& model, const Schedule& sched, const Conditioning& cond, Rng& rng) {
+Tensor ddim_sample(const FuncoModel& model, const Schedule& sched, const Conditioning& cond, Rng& rng, float noise_scale) {
   NoGradGuard ng;
   const FuncoConfig& cfg = model.config();
+  const double injected = noise_scale >= 0 ? noise_scale : cfg.noise_scale;
   const int64_t B = cond.rows(), S = kSlots, n = B * S * 6;
   Tensor x({B, S, 6});
   auto valid = [&](int64_t i) { return cond.valid.data()[i / 6]; };
@@ -186,7 +187,7 @@ Tensor ddim_sample(const FuncoModel& model, const Schedule& sched, const Conditi
     for (int64_t i = 0; i < n; ++i) {
       double x0 = (x.data()[i] - std::sqrt(1 - ab) * eps.data()[i]) / std::sqrt(ab);
       double z = k + 1 < ts.size() ? rng.normal() : 0.0;
-      next.data()[i] = float((std::sqrt(ab_prev) * x0 + dir * eps.data()[i] + cfg.noise_scale * sigma * z) * valid(i));
+      next.data()[i] = float((std::sqrt(ab_prev) * x0 + dir * eps.data()[i] + injected * sigma * z) * valid(i));
     }
     x = next;
   }

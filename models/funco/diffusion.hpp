@@ -54,6 +54,8 @@ std::vector<int64_t> ddim_timesteps(int64_t T, int64_t steps);
 
 // Stochastic DDIM from x_T ~ N(0, I) on valid channels; returns x0 [B, S, 6]. σ_t = η·sqrt((1−ᾱ')/(1−ᾱ))·
 // sqrt(1−ᾱ/ᾱ'); x' = sqrt(ᾱ')·x̂0 + sqrt(1−ᾱ'−σ²)·ε̂ + noise_scale·σ·z.
-Tensor ddim_sample(const FuncoModel& model, const Schedule& sched, const Conditioning& cond, nn::Rng& rng);
+// noise_scale < 0: the config's (the paper's 0.2).
+Tensor ddim_sample(const FuncoModel& model, const Schedule& sched, const Conditioning& cond, nn::Rng& rng,
+                   float noise_scale = -1.f);
 
 }  // namespace funco::model

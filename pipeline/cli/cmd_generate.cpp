@@ -81,6 +81,7 @@ Registrar gen_cmd("generate", "generate grasps: --hand H --object O|--cloud FILE
   sub.add_option("--ckpt", ckpt, "trained checkpoint (funco train ... --out DIR → DIR/last.ckpt; default: the committed one)");
   sub.add_option("--out", out, "grasp file to write (.csv, .jsonl, .fgs)");
   sub.add_option("--seed", o.seed, "sampling seed");
+  sub.add_option("--noise-scale", o.noise_scale, "DDIM injected-noise scale (default: the checkpoint's, the paper's 0.2)");
   sub.add_flag("--refine", o.refine, "refine each grasp with the synthesiser's energy (not the paper's method; method += \"+refine\")");
   sub.callback([&g] {
     o.cloud = cloud, o.ckpt = ckpt.empty() ? default_model_checkpoint() : std::filesystem::path(ckpt), o.out = out, o.jobs = g.jobs;
