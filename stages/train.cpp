@@ -165,6 +165,7 @@ TrainResult run_train_stage(const fs::path& cache_root, const fs::path& data_dir
 
   // ---- frozen object encoder
   std::unique_ptr<nn::VqVae> vq;
+  const std::string grasps_hash = hex64(hash_file(opt.grasps));  // checked on resume, recorded in every checkpoint
   std::unique_ptr<model::LoadedFunco> resumed, init;  // resumed: this run's last.ckpt; init: a warm start
   auto load_same_config = [&](const fs::path& path) {
     auto l = std::make_unique<model::LoadedFunco>(model::load_funco_checkpoint(path));
@@ -177,7 +178,7 @@ TrainResult run_train_stage(const fs::path& cache_root, const fs::path& data_dir
   };
   if (fs::exists(ckpt)) {
     resumed = load_same_config(ckpt);
-    if (resumed->meta.value("grasps_hash", std::string()) != hex64(hash_file(opt.grasps)))
+    if (resumed->meta.value("grasps_hash", std::string()) != grasps_hash)
       fail_input(ckpt.string(), "was trained on another grasp file; use a new --out (and --init to start from it)");
     vq = std::move(resumed->vqvae);
   } else if (!opt.init.empty()) {
@@ -259,7 +260,6 @@ TrainResult run_train_stage(const fs::path& cache_root, const fs::path& data_dir
                                                          {"grasps", init->meta.value("grasps", std::string())}}
                                         : resumed ? resumed->meta.value("init", nlohmann::json()) : nlohmann::json();
   const model::Schedule sched(cfg);
-  const std::string grasps_hash = hex64(hash_file(opt.grasps));
   const int64_t K = d.hands[0].references;
   const int64_t steps = opt.steps_per_epoch > 0 ? opt.steps_per_epoch : (n_train + cfg.batch - 1) / cfg.batch;
 

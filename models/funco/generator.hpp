@@ -39,7 +39,7 @@ class Generator {
   // Off: every linear op through the plain GEMM (the baseline `funco bench generate` measures against).
   void set_packed_weights(bool on) { packed_on_ = on; }
   // Scale of the noise injected at each DDIM step (< 0: the config's, the paper's 0.2). A sampling temperature:
-  // below 1 the samples shrink toward the data mean.
+  // below 1 the samples are less diverse (docs/model.md measures 0.2 against 1.0).
   void set_noise_scale(float s) { noise_scale_ = s; }
 
  private:

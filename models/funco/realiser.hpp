@@ -2,8 +2,8 @@
 // Realisation of a grasp state (DESIGN §11): x (25×6) against reference configuration k → part positions →
 // IK from the wrist pose it encodes and q_ref[k] → a grasp record (wrist pose + joint angles). Shared by the
 // generator and by `funco targets --realise`, which round-trips training grasps through x0 and IK to measure
-// how much of a hand's data the state + IK can represent. Sized once per hand; realise() does not allocate
-// beyond the record it returns.
+// how much of a hand's data the state + IK can represent. The IK solver and its targets are sized once per
+// hand; realise() still allocates the part positions it decodes and the record it returns.
 #include <vector>
 
 #include "datasets/grasps/record.hpp"
