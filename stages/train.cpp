@@ -167,22 +167,29 @@ TrainResult run_train_stage(const fs::path& cache_root, const fs::path& data_dir
   std::unique_ptr<nn::VqVae> vq;
   const std::string grasps_hash = hex64(hash_file(opt.grasps));  // checked on resume, recorded in every checkpoint
   std::unique_ptr<model::LoadedFunco> resumed, init;  // resumed: this run's last.ckpt; init: a warm start
-  auto load_same_config = [&](const fs::path& path) {
+  // A resume must match the whole config; a warm start only what the weights mean (the architecture and the
+  // noise schedule), so it may change the learning rate, loss weights or batch.
+  auto load_matching = [&](const fs::path& path, bool weights_only) {
     auto l = std::make_unique<model::LoadedFunco>(model::load_funco_checkpoint(path));
     nlohmann::json a = nlohmann::json::parse(l->config.to_json()), b = nlohmann::json::parse(cfg.to_json());
     a.erase("epochs"), b.erase("epochs"), b["object_dim"] = a["object_dim"];
+    if (weights_only)
+      for (const char* k : {"name", "ddim_steps", "ddim_eta", "noise_scale", "lambda_p", "lambda_c", "contact_threshold", "lr",
+                            "lr_step", "lr_gamma", "batch", "timesteps_per_grasp", "clip", "surface_points", "seed"})
+        a.erase(k), b.erase(k);
     if (a != b)
-      fail_input(path.string(), "was trained with another config ('" + l->config.name +
-                                    "'); use the same --config/--lr/--batch" + (path == ckpt ? " or a new --out" : ""));
+      fail_input(path.string(), "was trained with another " + std::string(weights_only ? "architecture" : "config") + " ('" +
+                                    l->config.name + "'); use the same --config" +
+                                    (weights_only ? "" : "/--lr/--batch") + (path == ckpt ? " or a new --out" : ""));
     return l;
   };
   if (fs::exists(ckpt)) {
-    resumed = load_same_config(ckpt);
+    resumed = load_matching(ckpt, false);
     if (resumed->meta.value("grasps_hash", std::string()) != grasps_hash)
       fail_input(ckpt.string(), "was trained on another grasp file; use a new --out (and --init to start from it)");
     vq = std::move(resumed->vqvae);
   } else if (!opt.init.empty()) {
-    init = load_same_config(opt.init);
+    init = load_matching(opt.init, true);
     vq = std::move(init->vqvae);
   } else if (!opt.vqvae.empty()) {
     vq = nn::VqVae::load(opt.vqvae);
@@ -236,11 +243,15 @@ TrainResult run_train_stage(const fs::path& cache_root, const fs::path& data_dir
   // ---- model + optimiser (+ resume)
   model::FuncoModel* net;
   std::unique_ptr<model::FuncoModel> fresh;
-  if (resumed || init) {
-    net = (resumed ? resumed : init)->model.get();
+  if (resumed) {
+    net = resumed->model.get();
   } else {
     fresh = std::make_unique<model::FuncoModel>(cfg);
     net = fresh.get();
+    if (init) {  // same architecture (checked above), so the parameter lists match one to one
+      auto to = net->named_parameters(), from = init->model->named_parameters();
+      for (size_t i = 0; i < to.size(); ++i) to[i].second.mutable_value() = from[i].second.value().clone();
+    }
   }
   nn::Adam adam(net->named_parameters(), {.lr = cfg.lr});
   nn::StepLR sched_lr(adam, cfg.lr_step, cfg.lr_gamma);

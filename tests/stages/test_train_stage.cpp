@@ -63,8 +63,9 @@ TEST(TrainStage, ResumeRefusesAnotherGraspFileAndInitWarmStarts) {
     EXPECT_NE(std::string(e.what()).find("another grasp file"), std::string::npos) << e.what();
   }
 
-  o.out = dir / "run_b", o.init = dir / "run_a" / "last.ckpt";
+  o.out = dir / "run_b", o.init = dir / "run_a" / "last.ckpt", o.lr = 3e-4f;  // a warm start may change training fields
   TrainResult b = run_train_stage(dir / "cache", {}, o);
+  EXPECT_FLOAT_EQ(model::load_funco_checkpoint(dir / "run_b" / "last.ckpt").config.lr, 3e-4f);
   EXPECT_EQ(b.start_epoch, 0);
   ASSERT_EQ(b.history.size(), 1u);
   EXPECT_EQ(b.train_grasps, 8);
