@@ -15,6 +15,7 @@
 #include "datasets/object/object_cache.hpp"
 #include "models/funco/checkpoint.hpp"
 #include "models/funco/object_input.hpp"
+#include "models/funco/realiser.hpp"
 #include "models/nn/kernels.hpp"
 #include "pipeline/core/error.hpp"
 #include "pipeline/core/io.hpp"
@@ -23,13 +24,12 @@ namespace funco {
 
 nlohmann::json GenerateResult::to_json() const {
   const double n = std::max<double>(1, double(grasps.size()));
-  double worst = 0, mean = 0;
-  for (double r : ik_rms) worst = std::max(worst, r), mean += r / n;
+  const IkFitSummary fit = summarise_ik_fit(ik_rms);
   return {{"grasps", int64_t(grasps.size())},
           {"cloud_points", cloud_points},
           {"object_scale", object_scale},
-          {"ik_rms_mean_m", mean},
-          {"ik_rms_max_m", worst},
+          {"ik_rms_mean_m", fit.mean},
+          {"ik_rms_max_m", fit.max},
           {"seconds", {{"encode", timing.encode}, {"diffusion", timing.diffusion}, {"ik", timing.ik}}},
           {"seconds_per_grasp", {{"encode", timing.encode / n}, {"diffusion", timing.diffusion / n}, {"ik", timing.ik / n},
                                  {"total", (timing.encode + timing.diffusion + timing.ik) / n}}}};

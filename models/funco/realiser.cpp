@@ -1,5 +1,6 @@
 #include "models/funco/realiser.hpp"
 
+#include <algorithm>
 #include <stdexcept>
 
 #include "models/hand/targets.hpp"
@@ -39,6 +40,13 @@ grasps::GraspRecord PartRealiser::realise(const float* x, int k, double scale, d
   g.method = "funco";
   if (rms) *rms = r.rms_error;
   return g;
+}
+
+IkFitSummary summarise_ik_fit(const std::vector<double>& rms) {
+  IkFitSummary f;
+  for (double r : rms) f.mean += r, f.max = std::max(f.max, r);
+  if (!rms.empty()) f.mean /= double(rms.size());
+  return f;
 }
 
 }  // namespace funco

@@ -32,4 +32,10 @@ class PartRealiser {
   Eigen::VectorXd q0_;
 };
 
+// Mean and maximum of realised grasps' IK RMS values (0 for none), as the generate and targets reports give them.
+struct IkFitSummary {
+  double mean = 0, max = 0;
+};
+IkFitSummary summarise_ik_fit(const std::vector<double>& rms);
+
 }  // namespace funco

@@ -5,6 +5,7 @@
 
 #include "datasets/grasps/text_io.hpp"
 #include "datasets/object/object_cache.hpp"
+#include "models/funco/realiser.hpp"
 #include "pipeline/cli/command.hpp"
 #include "stages/targets.hpp"
 
@@ -46,13 +47,12 @@ Registrar targets_cmd("targets", "grasp file -> cached part-pose targets per han
       for (auto& t : sets) {
         std::vector<double> rms;
         for (auto& r : realise_targets(g.data_dir(), t, per_hand, seed, &rms)) all.push_back(std::move(r));
-        double mean = 0, worst = 0;
-        for (double e : rms) mean += e / double(std::max<size_t>(1, rms.size())), worst = std::max(worst, e);
+        const IkFitSummary fit = summarise_ik_fit(rms);
         for (auto& h : out["hands"])
-          if (h["hand"] == t.hand) h["realised"] = {{"grasps", rms.size()}, {"ik_rms_mean_m", mean}, {"ik_rms_max_m", worst}};
+          if (h["hand"] == t.hand) h["realised"] = {{"grasps", rms.size()}, {"ik_rms_mean_m", fit.mean}, {"ik_rms_max_m", fit.max}};
         char buf[160];
         std::snprintf(buf, sizeof buf, "%s: %zu realised, IK rms mean %.2f mm, max %.2f mm\n", t.hand.c_str(), rms.size(),
-                      mean * 1e3, worst * 1e3);
+                      fit.mean * 1e3, fit.max * 1e3);
         text << buf;
       }
       grasps::write_grasps(realise, all);

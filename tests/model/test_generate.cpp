@@ -1,6 +1,8 @@
 // Generation: the x0 → IK realisation recovers a known grasp, and the tiny model, overfitted on ONE grasp,
 // generates it back through the full path (VQ-VAE encoding, 20-step stochastic DDIM, IK).
+#include <algorithm>
 #include <cmath>
+#include <numeric>
 #include <cstdio>
 
 #include <gtest/gtest.h>
@@ -41,15 +43,21 @@ TEST(Generate, RealisationRecoversAKnownGrasp) {
   auto [T, q] = fixture::centred_grasp(f);
   FkWorkspace ws(f.hand.model);
   GraspTarget g = grasp_target(f.hand.model, f.hand.functional, T, q, ws);
+  std::vector<double> all_rms;
   for (int k = 0; k < f.tensors.references; ++k) {
     std::array<float, kSlots * kStateDim> x0;
     target_to_x0(g, f.tensors, k, 0.05, x0.data());
     double rms = 1;
     grasps::GraspRecord r = realiser.realise(x0.data(), k, 0.05, &rms);
+    all_rms.push_back(rms);
     EXPECT_LT(rms, 1e-3) << "reference " << k;
     EXPECT_LT(worst_distance(part_origins(f.hand, Pose::from(r.T_w), r.q), part_origins(f.hand, T, q)), 2e-3);
     EXPECT_EQ(r.method, "funco");
   }
+  const IkFitSummary fit = summarise_ik_fit(all_rms);
+  EXPECT_NEAR(fit.mean, std::accumulate(all_rms.begin(), all_rms.end(), 0.0) / double(all_rms.size()), 1e-15);
+  EXPECT_EQ(fit.max, *std::max_element(all_rms.begin(), all_rms.end()));
+  EXPECT_EQ(summarise_ik_fit({}).mean, 0.0);
 }
 
 TEST(Generate, TinyModelOverfitsOneGraspAndGeneratesItBack) {
