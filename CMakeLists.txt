@@ -59,12 +59,14 @@ funco_area(funco_nn     DIRS models/nn training
            LINKS funco_core OpenMP::OpenMP_CXX)
 funco_area(funco_data   DIRS datasets/torch datasets/grasps
            LINKS funco_core Eigen3::Eigen ZLIB::ZLIB)
+funco_area(funco_mesh   DIRS models/mesh
+           LINKS funco_core Eigen3::Eigen assimp::assimp)
 funco_area(funco_render DIRS models/render
            LINKS funco_core ${OpenCV_LIBS})
 funco_area(funco_hand   DIRS datasets/hand models/hand
-           LINKS funco_core funco_render urdfdom::urdfdom_model console_bridge assimp::assimp yaml-cpp)
+           LINKS funco_core funco_mesh funco_render urdfdom::urdfdom_model console_bridge yaml-cpp)
 funco_area(funco_object DIRS datasets/object models/object
-           LINKS funco_core CGAL::CGAL assimp::assimp ${OpenCV_LIBS} OpenMP::OpenMP_CXX)
+           LINKS funco_core funco_mesh CGAL::CGAL ${OpenCV_LIBS} OpenMP::OpenMP_CXX)
 funco_area(funco_eval   DIRS eval
            LINKS funco_hand funco_object ${Simbody_LIBRARIES} fcl)
 # Simbody 3.7's headers do not compile as C++20 (ambiguous rewritten operator==): the simulator's sources

@@ -59,7 +59,7 @@ void SphereShape::inside_box(Eigen::Vector3d& lo, Eigen::Vector3d& hi) const {
   lo = -hi;
 }
 
-object::TriMesh SphereShape::mesh() const { return object::make_sphere(r_, 3); }
+TriMesh SphereShape::mesh() const { return make_sphere(r_, 3); }
 std::string SphereShape::name() const { return "sphere_r" + std::to_string(int(std::lround(r_ * 1000))) + "mm"; }
 
 // ---------------------------------------------------------------- box
@@ -102,7 +102,7 @@ void BoxShape::inside_box(Eigen::Vector3d& lo, Eigen::Vector3d& hi) const {
   lo = -hi;
 }
 
-object::TriMesh BoxShape::mesh() const { return object::make_box(2 * half_); }
+TriMesh BoxShape::mesh() const { return make_box(2 * half_); }
 std::string BoxShape::name() const {
   auto mm = [](double v) { return std::to_string(int(std::lround(v * 2000))); };
   return "box_" + mm(half_.x()) + "x" + mm(half_.y()) + "x" + mm(half_.z()) + "mm";
@@ -151,7 +151,7 @@ void CylinderShape::inside_box(Eigen::Vector3d& lo, Eigen::Vector3d& hi) const {
   lo = -hi;
 }
 
-object::TriMesh CylinderShape::mesh() const { return object::make_cylinder(R_, 2 * H_, 48); }
+TriMesh CylinderShape::mesh() const { return make_cylinder(R_, 2 * H_, 48); }
 std::string CylinderShape::name() const {
   return "cylinder_r" + std::to_string(int(std::lround(R_ * 1000))) + "_h" + std::to_string(int(std::lround(H_ * 2000))) + "mm";
 }
@@ -193,8 +193,8 @@ void TransformedShape::inside_box(Eigen::Vector3d& lo, Eigen::Vector3d& hi) cons
   }
 }
 
-object::TriMesh TransformedShape::mesh() const {
-  object::TriMesh m = inner_->mesh();
+TriMesh TransformedShape::mesh() const {
+  TriMesh m = inner_->mesh();
   for (auto& v : m.vertices) v = R_ * v + t_;
   return m;
 }
@@ -272,7 +272,7 @@ ShapeMass GridShape::mass(double density) const {
   return {model_->mass.mass * s, model_->mass.com, model_->mass.inertia * s};
 }
 
-object::TriMesh GridShape::mesh() const { return model_->mesh; }
+TriMesh GridShape::mesh() const { return model_->mesh; }
 std::string GridShape::name() const { return model_->name; }
 
 std::shared_ptr<ContactShape> make_demo_shape(const std::string& kind) {

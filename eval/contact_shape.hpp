@@ -11,7 +11,7 @@
 #include <Eigen/Core>
 
 #include "models/object/mass.hpp"
-#include "models/object/mesh.hpp"
+#include "models/mesh/mesh.hpp"
 
 namespace funco::object {
 struct ObjectModel;
@@ -35,7 +35,7 @@ class ContactShape {
     return sdf(p, g);
   }
   virtual ShapeMass mass(double density) const = 0;
-  virtual object::TriMesh mesh() const = 0;
+  virtual TriMesh mesh() const = 0;
   // Radius of a ball about the object-frame origin containing the shape (broad phase).
   virtual double bounding_radius() const = 0;
   virtual std::string name() const = 0;
@@ -67,7 +67,7 @@ class SphereShape : public ContactShape {
   double sdf(const Eigen::Vector3d& p, Eigen::Vector3d& grad) const override;
   using ContactShape::sdf;
   ShapeMass mass(double density) const override;  // closed form
-  object::TriMesh mesh() const override;
+  TriMesh mesh() const override;
   double bounding_radius() const override { return r_; }
   std::string name() const override;
   void inside_box(Eigen::Vector3d& lo, Eigen::Vector3d& hi) const override;
@@ -84,7 +84,7 @@ class BoxShape : public ContactShape {
   double sdf(const Eigen::Vector3d& p, Eigen::Vector3d& grad) const override;
   using ContactShape::sdf;
   ShapeMass mass(double density) const override;  // integrate_mass (rounded solid)
-  object::TriMesh mesh() const override;
+  TriMesh mesh() const override;
   double bounding_radius() const override { return half_.norm(); }
   std::string name() const override;
   void inside_box(Eigen::Vector3d& lo, Eigen::Vector3d& hi) const override;
@@ -101,7 +101,7 @@ class CylinderShape : public ContactShape {
   double sdf(const Eigen::Vector3d& p, Eigen::Vector3d& grad) const override;
   using ContactShape::sdf;
   ShapeMass mass(double density) const override;  // integrate_mass (rounded solid)
-  object::TriMesh mesh() const override;
+  TriMesh mesh() const override;
   double bounding_radius() const override { return std::hypot(R_, H_); }
   std::string name() const override;
   void inside_box(Eigen::Vector3d& lo, Eigen::Vector3d& hi) const override;
@@ -117,7 +117,7 @@ class TransformedShape : public ContactShape {
   double sdf(const Eigen::Vector3d& p, Eigen::Vector3d& grad) const override;
   using ContactShape::sdf;
   ShapeMass mass(double density) const override;
-  object::TriMesh mesh() const override;
+  TriMesh mesh() const override;
   double bounding_radius() const override { return inner_->bounding_radius() + t_.norm(); }
   std::string name() const override { return inner_->name() + "@transformed"; }
   void inside_box(Eigen::Vector3d& lo, Eigen::Vector3d& hi) const override;  // box of the inner box's corners
@@ -136,7 +136,7 @@ class GridShape : public ContactShape {
   double sdf(const Eigen::Vector3d& p, Eigen::Vector3d& grad) const override;
   using ContactShape::sdf;
   ShapeMass mass(double density) const override;
-  object::TriMesh mesh() const override;
+  TriMesh mesh() const override;
   double bounding_radius() const override { return radius_; }
   std::string name() const override;
   // Box of the grid cells that have a negative node (infinite on a side where such cells touch the grid

@@ -445,7 +445,7 @@ ReportOutput write_report(const std::vector<fs::path>& results, const fs::path& 
         if (r.q.size() != hp->model.dof())
           fail_input(r.source, label + ": q has " + std::to_string(r.q.size()) + " values, the hand " +
                                    std::to_string(hp->model.dof()) + " joints");
-        object::TriMesh mesh = shape ? make_demo_shape(r.object.substr(6))->mesh()
+        TriMesh mesh = shape ? make_demo_shape(r.object.substr(6))->mesh()
                                      : object::load_object(opt.cache_root, opt.data_dir, r.object).mesh;
         std::string title = label + (r.sim.success ? ": success" : ": failed (" + r.sim.failure + ")");
         cv::Mat img = render_grasp(hp->model, r.T_w, r.q, mesh.vertices, mesh.triangles, title);

@@ -318,7 +318,7 @@ GraspSimulator::GraspSimulator(const HandModel& model, const FunctionalHand& fun
       if (I.body_of_link[li] != &bd - I.bodies.data()) continue;
       const Link& link = model_.links[li];
       const TriMesh& mesh = link.collision.empty() ? link.visual : link.collision;
-      for (auto& v : mesh.V) {
+      for (auto& v : mesh.vertices) {
         Eigen::Vector3d p = I.link_in_body[li] * v;
         lo = lo.cwiseMin(p);
         hi = hi.cwiseMax(p);

@@ -381,8 +381,8 @@ class RotatedShape : public eval::ContactShape {
     m.inertia = R_ * m.inertia * R_.transpose();
     return m;
   }
-  object::TriMesh mesh() const override {
-    object::TriMesh t = base_->mesh();
+  TriMesh mesh() const override {
+    TriMesh t = base_->mesh();
     for (auto& v : t.vertices) v = R_ * v;
     return t;
   }

@@ -5,9 +5,6 @@
 #include <regex>
 #include <set>
 
-#include <assimp/Importer.hpp>
-#include <assimp/postprocess.h>
-#include <assimp/scene.h>
 #include <console_bridge/console.h>
 #include <urdf_parser/urdf_parser.h>
 
@@ -17,95 +14,6 @@
 namespace fs = std::filesystem;
 
 namespace funco {
-
-TriMesh load_mesh_file(const fs::path& path, const Eigen::Vector3d& scale) {
-  if (!fs::exists(path)) fail_input(path.string(), "mesh file not found");
-  Assimp::Importer importer;
-  importer.SetPropertyBool(AI_CONFIG_IMPORT_COLLADA_IGNORE_UP_DIRECTION, true);  // URDF meshes are already z-up
-  const aiScene* scene = importer.ReadFile(
-      path.string(), aiProcess_Triangulate | aiProcess_JoinIdenticalVertices | aiProcess_PreTransformVertices);
-  if (!scene || !scene->mRootNode) fail_input(path.string(), std::string("cannot load mesh: ") + importer.GetErrorString());
-  TriMesh out;
-  for (unsigned mi = 0; mi < scene->mNumMeshes; ++mi) {
-    const aiMesh* m = scene->mMeshes[mi];
-    int base = int(out.V.size());
-    for (unsigned v = 0; v < m->mNumVertices; ++v) {
-      const aiVector3D& p = m->mVertices[v];
-      Eigen::Vector3d q(p.x * scale.x(), p.y * scale.y(), p.z * scale.z());
-      if (!q.allFinite()) fail_input(path.string(), "vertex " + std::to_string(v) + " is not finite");
-      out.V.push_back(q);
-    }
-    for (unsigned f = 0; f < m->mNumFaces; ++f)
-      if (m->mFaces[f].mNumIndices == 3)
-        out.F.emplace_back(base + int(m->mFaces[f].mIndices[0]), base + int(m->mFaces[f].mIndices[1]),
-                           base + int(m->mFaces[f].mIndices[2]));
-  }
-  if (out.F.empty()) fail_input(path.string(), "mesh has no triangles");
-  if (scale.prod() < 0)  // a mirroring scale flips the winding; restore outward normals
-    for (auto& f : out.F) std::swap(f[1], f[2]);
-  return out;
-}
-
-TriMesh box_mesh(const Eigen::Vector3d& s) {
-  TriMesh m;
-  for (int i = 0; i < 8; ++i)
-    m.V.emplace_back((i & 1 ? 0.5 : -0.5) * s.x(), (i & 2 ? 0.5 : -0.5) * s.y(), (i & 4 ? 0.5 : -0.5) * s.z());
-  const int quads[6][4] = {{0, 2, 3, 1}, {4, 5, 7, 6}, {0, 1, 5, 4}, {2, 6, 7, 3}, {0, 4, 6, 2}, {1, 3, 7, 5}};
-  for (auto& q : quads) {
-    m.F.emplace_back(q[0], q[1], q[2]);
-    m.F.emplace_back(q[0], q[2], q[3]);
-  }
-  return m;
-}
-
-TriMesh cylinder_mesh(double r, double len, int n) {
-  TriMesh m;
-  for (int i = 0; i < n; ++i) {
-    double a = 2 * M_PI * i / n;
-    m.V.emplace_back(r * std::cos(a), r * std::sin(a), -len / 2);
-    m.V.emplace_back(r * std::cos(a), r * std::sin(a), len / 2);
-  }
-  int bottom = int(m.V.size()), top = bottom + 1;
-  m.V.emplace_back(0, 0, -len / 2);
-  m.V.emplace_back(0, 0, len / 2);
-  for (int i = 0; i < n; ++i) {
-    int j = (i + 1) % n;
-    m.F.emplace_back(2 * i, 2 * j, 2 * j + 1);
-    m.F.emplace_back(2 * i, 2 * j + 1, 2 * i + 1);
-    m.F.emplace_back(bottom, 2 * j, 2 * i);
-    m.F.emplace_back(top, 2 * i + 1, 2 * j + 1);
-  }
-  return m;
-}
-
-TriMesh sphere_mesh(double r, int subdivisions) {
-  TriMesh m;
-  double t = (1 + std::sqrt(5.0)) / 2;
-  for (auto v : {Eigen::Vector3d(-1, t, 0), {1, t, 0}, {-1, -t, 0}, {1, -t, 0}, {0, -1, t}, {0, 1, t}, {0, -1, -t},
-                 {0, 1, -t}, {t, 0, -1}, {t, 0, 1}, {-t, 0, -1}, {-t, 0, 1}})
-    m.V.push_back(v.normalized());
-  m.F = {{0, 11, 5}, {0, 5, 1},  {0, 1, 7},   {0, 7, 10}, {0, 10, 11}, {1, 5, 9}, {5, 11, 4},
-         {11, 10, 2}, {10, 7, 6}, {7, 1, 8},  {3, 9, 4},  {3, 4, 2},   {3, 2, 6}, {3, 6, 8},
-         {3, 8, 9},  {4, 9, 5},  {2, 4, 11}, {6, 2, 10}, {8, 6, 7},   {9, 8, 1}};
-  for (int s = 0; s < subdivisions; ++s) {
-    std::map<std::pair<int, int>, int> mid;
-    auto midpoint = [&](int a, int b) {
-      auto key = std::minmax(a, b);
-      auto it = mid.find(key);
-      if (it != mid.end()) return it->second;
-      m.V.push_back((m.V[a] + m.V[b]).normalized());
-      return mid[key] = int(m.V.size()) - 1;
-    };
-    std::vector<Eigen::Vector3i> faces;
-    for (auto f : m.F) {
-      int a = midpoint(f[0], f[1]), b = midpoint(f[1], f[2]), c = midpoint(f[2], f[0]);
-      faces.insert(faces.end(), {{f[0], a, c}, {f[1], b, a}, {f[2], c, b}, {a, b, c}});
-    }
-    m.F = faces;
-  }
-  for (auto& v : m.V) v *= r;
-  return m;
-}
 
 namespace {
 
@@ -160,7 +68,7 @@ class MeshResolver {
                       std::to_string(scale.z());
     auto it = cache_.find(key);
     if (it == cache_.end()) {
-      it = cache_.emplace(key, load_mesh_file(p, scale)).first;
+      it = cache_.emplace(key, load_mesh(p, {.scale = scale, .weld_positions = false})).first;
       if (std::find(files_.begin(), files_.end(), p.string()) == files_.end()) files_.push_back(p.string());
     }
     return it->second;
@@ -189,17 +97,17 @@ TriMesh geometry_mesh(const std::vector<std::shared_ptr<Elem>>& elems, const std
       }
       case urdf::Geometry::BOX: {
         auto* g = static_cast<urdf::Box*>(e->geometry.get());
-        local = box_mesh({g->dim.x, g->dim.y, g->dim.z});
+        local = make_box({g->dim.x, g->dim.y, g->dim.z});
         break;
       }
       case urdf::Geometry::CYLINDER: {
         auto* g = static_cast<urdf::Cylinder*>(e->geometry.get());
-        local = cylinder_mesh(g->radius, g->length);
+        local = make_cylinder(g->radius, g->length, 24);
         break;
       }
       case urdf::Geometry::SPHERE: {
         auto* g = static_cast<urdf::Sphere*>(e->geometry.get());
-        local = sphere_mesh(g->radius);
+        local = make_sphere(g->radius, 2);
         break;
       }
       default:

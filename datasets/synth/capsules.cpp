@@ -11,16 +11,16 @@ std::vector<Capsule> fit_capsules(const HandModel& m) {
   std::vector<Capsule> out;
   for (size_t li = 0; li < m.links.size(); ++li) {
     const TriMesh& mesh = m.links[li].collision.empty() ? m.links[li].visual : m.links[li].collision;
-    if (mesh.empty() || mesh.V.size() < 2) continue;
+    if (mesh.empty() || mesh.vertices.size() < 2) continue;
     Eigen::Vector3d c = Eigen::Vector3d::Zero();
-    for (auto& v : mesh.V) c += v;
-    c /= double(mesh.V.size());
+    for (auto& v : mesh.vertices) c += v;
+    c /= double(mesh.vertices.size());
     Eigen::Matrix3d C = Eigen::Matrix3d::Zero();
-    for (auto& v : mesh.V) C += (v - c) * (v - c).transpose();
+    for (auto& v : mesh.vertices) C += (v - c) * (v - c).transpose();
     Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(C);
     Eigen::Vector3d axis = es.eigenvectors().col(2).normalized();  // eigenvalues ascending
     double lo = INFINITY, hi = -INFINITY, rsum = 0;
-    for (auto& v : mesh.V) {
+    for (auto& v : mesh.vertices) {
       double t = (v - c).dot(axis);
       lo = std::min(lo, t), hi = std::max(hi, t);
       rsum = std::max(rsum, ((v - c) - t * axis).norm());

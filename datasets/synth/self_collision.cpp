@@ -19,17 +19,17 @@ SelfCollision::SelfCollision(const HandModel& m, const std::vector<Eigen::Vector
     if (mesh.empty()) continue;
     auto g = std::make_unique<Geom>();
     g->bvh = std::make_shared<fcl::BVHModel<fcl::OBBRSSd>>();
-    std::vector<fcl::Vector3d> V(mesh.V.begin(), mesh.V.end());
+    std::vector<fcl::Vector3d> V(mesh.vertices.begin(), mesh.vertices.end());
     std::vector<fcl::Triangle> T;
-    T.reserve(mesh.F.size());
-    for (auto& f : mesh.F) T.emplace_back(size_t(f[0]), size_t(f[1]), size_t(f[2]));
+    T.reserve(mesh.triangles.size());
+    for (auto& f : mesh.triangles) T.emplace_back(size_t(f[0]), size_t(f[1]), size_t(f[2]));
     g->bvh->beginModel();
     g->bvh->addSubModel(V, T);
     g->bvh->endModel();
-    Eigen::Vector3d lo = mesh.V[0], hi = mesh.V[0];
-    for (auto& v : mesh.V) lo = lo.cwiseMin(v), hi = hi.cwiseMax(v);
+    Eigen::Vector3d lo = mesh.vertices[0], hi = mesh.vertices[0];
+    for (auto& v : mesh.vertices) lo = lo.cwiseMin(v), hi = hi.cwiseMax(v);
     g->centre = 0.5 * (lo + hi);
-    for (auto& v : mesh.V) g->radius = std::max(g->radius, (v - g->centre).norm());
+    for (auto& v : mesh.vertices) g->radius = std::max(g->radius, (v - g->centre).norm());
     geom_[li] = std::move(g);
   }
   const auto ref_poses = link_poses_at(m, refs);

@@ -370,8 +370,8 @@ HandModel scale_fingers(const HandModel& m, const FunctionalHand& fh, double s) 
   auto stretch = [s](const Eigen::Vector3d& f, const Eigen::Vector3d& x) { return x + (s - 1) * f.dot(x) * f; };
   for (size_t k = 0; k < m.links.size(); ++k) {
     if (fwd[k].norm() == 0) continue;
-    for (auto& v : out.links[k].visual.V) v = stretch(fwd[k], v);
-    for (auto& v : out.links[k].collision.V) v = stretch(fwd[k], v);
+    for (auto& v : out.links[k].visual.vertices) v = stretch(fwd[k], v);
+    for (auto& v : out.links[k].collision.vertices) v = stretch(fwd[k], v);
   }
   for (size_t k = 1; k < m.links.size(); ++k) {
     int parent = m.links[k].parent;

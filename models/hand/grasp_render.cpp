@@ -13,19 +13,17 @@ cv::Mat render_grasp(const HandModel& m, const Pose& T_w, const Eigen::VectorXd&
   Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e300), hi = -lo;
   for (const auto& v : ov) lo = lo.cwiseMin(v), hi = hi.cwiseMax(v);
   for (size_t k = 0; k < m.links.size(); ++k)
-    for (const auto& v : m.links[k].collision.V) {
+    for (const auto& v : m.links[k].collision.vertices) {
       Eigen::Vector3d w = ws.link[k] * v;
       lo = lo.cwiseMin(w), hi = hi.cwiseMax(w);
     }
-  std::vector<Eigen::Vector3i> faces;
-  for (const auto& t : ot) faces.emplace_back(t[0], t[1], t[2]);
   std::vector<cv::Mat> views;
   for (const Eigen::Vector3d& dir : {Eigen::Vector3d(-1, -0.6, -0.4), Eigen::Vector3d(0.6, 1, -0.3)}) {
     Canvas c(size, size, Canvas::look(dir, Eigen::Vector3d::UnitZ()), lo, hi);
-    c.triangles(ov, faces, Pose::identity(), {90, 170, 230});
+    c.triangles(ov, ot, Pose::identity(), {90, 170, 230});
     for (size_t k = 0; k < m.links.size(); ++k) {
       const TriMesh& mesh = m.links[k].visual.empty() ? m.links[k].collision : m.links[k].visual;
-      c.triangles(mesh.V, mesh.F, ws.link[k], {150, 150, 150});
+      c.triangles(mesh.vertices, mesh.triangles, ws.link[k], {150, 150, 150});
     }
     views.push_back(c.image().clone());
   }

@@ -4,18 +4,6 @@
 
 namespace funco {
 
-void TriMesh::append(const TriMesh& other, const Pose& T) {
-  int base = int(V.size());
-  for (const auto& v : other.V) V.push_back(T * v);
-  for (const auto& f : other.F) F.push_back(f + Eigen::Vector3i::Constant(base));
-}
-
-double TriMesh::area() const {
-  double a = 0;
-  for (const auto& f : F) a += 0.5 * (V[f[1]] - V[f[0]]).cross(V[f[2]] - V[f[0]]).norm();
-  return a;
-}
-
 int HandModel::link_index(const std::string& n) const {
   for (size_t i = 0; i < links.size(); ++i)
     if (links[i].name == n) return int(i);
@@ -110,9 +98,9 @@ std::vector<SurfaceSample> sample_surface(const HandModel& m, int n, uint64_t se
   double total = 0;
   for (int li : chosen) {
     const TriMesh& mesh = collision ? m.links[li].collision : m.links[li].visual;
-    for (int f = 0; f < int(mesh.F.size()); ++f) {
-      const auto& t = mesh.F[f];
-      double a = 0.5 * (mesh.V[t[1]] - mesh.V[t[0]]).cross(mesh.V[t[2]] - mesh.V[t[0]]).norm();
+    for (int f = 0; f < int(mesh.triangles.size()); ++f) {
+      const auto& t = mesh.triangles[f];
+      double a = 0.5 * (mesh.vertices[t[1]] - mesh.vertices[t[0]]).cross(mesh.vertices[t[2]] - mesh.vertices[t[0]]).norm();
       if (a <= 0) continue;
       total += a;
       tris.push_back({li, &mesh, f});
@@ -127,8 +115,8 @@ std::vector<SurfaceSample> sample_surface(const HandModel& m, int n, uint64_t se
     double u = uniform01(rng) * total;
     size_t k = std::min(size_t(std::upper_bound(cdf.begin(), cdf.end(), u) - cdf.begin()), tris.size() - 1);
     const Tri& tri = tris[k];
-    const auto& f = tri.mesh->F[tri.f];
-    const Eigen::Vector3d &a = tri.mesh->V[f[0]], &b = tri.mesh->V[f[1]], &c = tri.mesh->V[f[2]];
+    const auto& f = tri.mesh->triangles[tri.f];
+    const Eigen::Vector3d &a = tri.mesh->vertices[f[0]], &b = tri.mesh->vertices[f[1]], &c = tri.mesh->vertices[f[2]];
     double r1 = std::sqrt(uniform01(rng)), r2 = uniform01(rng);
     Eigen::Vector3d p = (1 - r1) * a + r1 * (1 - r2) * b + r1 * r2 * c;
     out.push_back({tri.link, p, (b - a).cross(c - a).normalized()});

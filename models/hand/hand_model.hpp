@@ -11,16 +11,9 @@
 #include <Eigen/Core>
 
 #include "models/hand/pose.hpp"
+#include "models/mesh/mesh.hpp"
 
 namespace funco {
-
-struct TriMesh {
-  std::vector<Eigen::Vector3d> V;
-  std::vector<Eigen::Vector3i> F;
-  void append(const TriMesh& other, const Pose& T = Pose::identity());
-  bool empty() const { return F.empty(); }
-  double area() const;
-};
 
 enum class JointType { Fixed, Revolute, Prismatic };
 

@@ -17,7 +17,7 @@ cv::Mat render_functional_hand(const HandModel& m, const FunctionalHand& fh, con
 
   Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e300), hi = -lo;
   for (size_t k = 0; k < m.links.size(); ++k)
-    for (const auto& v : m.links[k].visual.V) {
+    for (const auto& v : m.links[k].visual.vertices) {
       Eigen::Vector3d w = ws.link[k] * v;
       lo = lo.cwiseMin(w), hi = hi.cwiseMax(w);
     }
@@ -31,7 +31,7 @@ cv::Mat render_functional_hand(const HandModel& m, const FunctionalHand& fh, con
     for (size_t k = 0; k < m.links.size(); ++k) {
       int p = link_part[k];
       cv::Scalar col = p < 0 ? cv::Scalar(200, 200, 200) : p == 0 ? cv::Scalar(160, 160, 160) : palette(int(fh.parts[p].digit));
-      cv.triangles(m.links[k].visual.V, m.links[k].visual.F, ws.link[k], col);
+      cv.triangles(m.links[k].visual.vertices, m.links[k].visual.triangles, ws.link[k], col);
     }
     for (size_t i = 0; i < fh.parts.size(); ++i) {
       std::vector<Eigen::Vector3d> region;

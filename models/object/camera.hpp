@@ -9,7 +9,7 @@
 #include <Eigen/Geometry>
 #include <nlohmann/json.hpp>
 
-#include "models/object/mesh.hpp"
+#include "models/mesh/mesh.hpp"
 
 namespace funco::object {
 

@@ -7,7 +7,7 @@
 
 #include <Eigen/Core>
 
-#include "models/object/mesh.hpp"
+#include "models/mesh/mesh.hpp"
 #include "models/object/repair.hpp"
 
 namespace funco::object {

@@ -4,7 +4,7 @@
 // so callers repair first (see repair.hpp).
 #include <Eigen/Core>
 
-#include "models/object/mesh.hpp"
+#include "models/mesh/mesh.hpp"
 
 namespace funco::object {
 

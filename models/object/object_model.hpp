@@ -7,7 +7,7 @@
 #include <nlohmann/json.hpp>
 
 #include "models/object/mass.hpp"
-#include "models/object/mesh.hpp"
+#include "models/mesh/mesh.hpp"
 #include "models/object/repair.hpp"
 #include "models/object/sampling.hpp"
 #include "models/object/sdf.hpp"

@@ -7,7 +7,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "models/object/mesh.hpp"
+#include "models/mesh/mesh.hpp"
 
 namespace funco::object {
 

@@ -3,7 +3,7 @@
 #include <cstdint>
 #include <vector>
 
-#include "models/object/mesh.hpp"
+#include "models/mesh/mesh.hpp"
 
 namespace funco::object {
 

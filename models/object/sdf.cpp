@@ -6,7 +6,7 @@
 #include <numeric>
 
 #include "models/object/exact.hpp"
-#include "models/object/mesh.hpp"
+#include "models/mesh/mesh.hpp"
 #include "pipeline/core/parallel.hpp"
 
 namespace funco::object {

@@ -19,9 +19,12 @@
 
 #include "pipeline/core/io.hpp"
 
+namespace funco {
+struct TriMesh;
+}
+
 namespace funco::object {
 
-struct TriMesh;
 class ExactSdf;
 
 inline constexpr int kDefaultSdfResolution = 96;

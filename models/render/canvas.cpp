@@ -42,7 +42,7 @@ Eigen::Vector3d Canvas::project(const Eigen::Vector3d& p) const {
   return {scale_ * v.x() + offset_.x(), scale_ * v.y() + offset_.y(), v.z()};
 }
 
-void Canvas::triangles(const std::vector<Eigen::Vector3d>& V, const std::vector<Eigen::Vector3i>& F, const Pose& T,
+void Canvas::triangles(const std::vector<Eigen::Vector3d>& V, const std::vector<std::array<int, 3>>& F, const Pose& T,
                        const cv::Scalar& bgr) {
   const Eigen::Vector3d light = Eigen::Vector3d(-0.3, -0.5, 1).normalized();  // in view coordinates
   std::vector<Eigen::Vector3d> P(V.size());

@@ -1,6 +1,7 @@
 #pragma once
 // Small software rasteriser (OpenCV images): orthographic view, z-buffer, Lambert shading. Enough to let a
 // person check an annotation or a grasp by eye; used by `funco annotate --render` and the reports.
+#include <array>
 #include <string>
 #include <vector>
 
@@ -16,7 +17,7 @@ class Canvas {
   // view: rows are the image right, image down and toward-viewer axes in world coordinates.
   Canvas(int width, int height, const Eigen::Matrix3d& view, const Eigen::Vector3d& lo, const Eigen::Vector3d& hi);
 
-  void triangles(const std::vector<Eigen::Vector3d>& V, const std::vector<Eigen::Vector3i>& F, const Pose& T,
+  void triangles(const std::vector<Eigen::Vector3d>& V, const std::vector<std::array<int, 3>>& F, const Pose& T,
                  const cv::Scalar& bgr);
   void points(const std::vector<Eigen::Vector3d>& world, const cv::Scalar& bgr, int radius = 1);
   void line(const Eigen::Vector3d& a, const Eigen::Vector3d& b, const cv::Scalar& bgr, int thickness = 2);

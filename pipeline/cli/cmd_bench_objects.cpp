@@ -30,24 +30,24 @@ double cpu_now() {
 
 struct Built {
   std::string name;
-  object::TriMesh mesh;
+  TriMesh mesh;
   object::InsideMethod inside;
   double sdf_seconds = 0, sample_seconds = 0;
   size_t nodes = 0, inside_tests = 0;
 };
 
 std::vector<BenchResult> bench_objects(const Globals& g) {
-  std::vector<std::pair<std::string, object::TriMesh>> meshes;
+  std::vector<std::pair<std::string, TriMesh>> meshes;
   const auto data = g.optional_data_dir();
   if (!data.empty() && std::filesystem::is_regular_file(object::split_file(data))) {
     for (auto& e : object::read_split(data))
-      if (e.present) meshes.emplace_back(e.name, object::load_mesh(e.mesh_path));
+      if (e.present) meshes.emplace_back(e.name, load_mesh(e.mesh_path));
       else std::fprintf(stderr, "bench objects: %s missing (%s), skipped\n", e.name.c_str(), e.mesh_path.c_str());
   } else {
     std::fprintf(stderr, "bench objects: no data folder, using primitives\n");
-    meshes.emplace_back("sphere", object::make_sphere(0.05, 5));
-    meshes.emplace_back("box", object::make_box({0.1, 0.06, 0.2}));
-    meshes.emplace_back("cylinder", object::make_cylinder(0.03, 0.15, 128));
+    meshes.emplace_back("sphere", make_sphere(0.05, 5));
+    meshes.emplace_back("box", make_box({0.1, 0.06, 0.2}));
+    meshes.emplace_back("cylinder", make_cylinder(0.03, 0.15, 128));
   }
   std::vector<Built> built(meshes.size());
   object::SdfOptions opt;  // default resolution

@@ -137,7 +137,7 @@ TEST(Shapes, GridAdapterAgreesWithTheAnalyticBox) {
   opt.sdf.resolution = 40;
   opt.samples = 500;
   opt.check_points = 200;
-  auto model = std::make_shared<object::ObjectModel>(object::build_object_model("cube", object::make_box(Vector3d::Constant(0.06)), opt));
+  auto model = std::make_shared<object::ObjectModel>(object::build_object_model("cube", make_box(Vector3d::Constant(0.06)), opt));
   GridShape grid(model);
   BoxShape exact(Vector3d::Constant(0.06), 0.0);
   double voxel = model->sdf.voxel();
@@ -205,7 +205,7 @@ TEST(Shapes, GridFastPathSkipsOnlyCellsWithoutNegativeNodes) {
   opt.samples = 500;
   opt.check_points = 200;
   Eigen::Matrix3d R = Eigen::AngleAxisd(0.5, Vector3d(1, 1, 0).normalized()).toRotationMatrix();
-  object::TriMesh mesh = object::make_box(Vector3d(0.06, 0.03, 0.02));
+  TriMesh mesh = make_box(Vector3d(0.06, 0.03, 0.02));
   for (auto& v : mesh.vertices) v = R * v;
   auto model = std::make_shared<object::ObjectModel>(object::build_object_model("tilted", mesh, opt));
   GridShape grid(model);

@@ -252,7 +252,7 @@ TEST(Loader, MissingFileAndBadMesh) {
   EXPECT_THROW(load_hand_urdf("/nonexistent/hand.urdf"), InputError);
   fs::path dir = make_temp_dir("badmesh");
   write_file_atomic(dir / "bad.stl", "solid x\nthis is not an stl\n");
-  EXPECT_THROW(load_mesh_file(dir / "bad.stl"), InputError);
+  EXPECT_THROW(load_mesh(dir / "bad.stl", {.weld_positions = false}), InputError);
 }
 
 TEST(Loader, PlainMakerUrdfWithPackagePathsAndMimic) {

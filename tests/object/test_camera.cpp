@@ -5,7 +5,7 @@
 
 #include "models/object/camera.hpp"
 #include "models/object/exact.hpp"
-#include "models/object/mesh.hpp"
+#include "models/mesh/mesh.hpp"
 #include "pipeline/core/io.hpp"
 #include "pipeline/core/paths.hpp"
 

@@ -5,7 +5,7 @@
 
 #include "models/object/exact.hpp"
 #include "models/object/mass.hpp"
-#include "models/object/mesh.hpp"
+#include "models/mesh/mesh.hpp"
 #include "models/object/repair.hpp"
 #include "models/object/sdf.hpp"
 #include "pipeline/core/io.hpp"
@@ -123,6 +123,24 @@ TEST(MeshIo, StlRoundTripWeldsVertices) {
   EXPECT_EQ(back.num_triangles(), c.num_triangles());
   EXPECT_EQ(back.num_vertices(), c.num_vertices());
   EXPECT_NEAR(compute_mass_properties(back).volume, compute_mass_properties(c).volume, 1e-12);
+}
+
+// The hands' import (assimp's join, a scale per axis) describes the same surface as the objects' welded one;
+// a mirroring scale keeps the triangles outward (positive signed volume).
+TEST(MeshIo, JoinAndScaleKeepTheSurface) {
+  auto dir = make_temp_dir("mesh_join");
+  TriMesh b = make_box({0.04, 0.02, 0.01});
+  save_stl(dir / "b.stl", b);
+  TriMesh joined = load_mesh(dir / "b.stl", {.weld_positions = false});
+  ASSERT_EQ(joined.num_triangles(), b.num_triangles());
+  for (size_t t = 0; t < b.num_triangles(); ++t)
+    for (int k = 0; k < 3; ++k) EXPECT_LT((joined.corner(t, k) - b.corner(t, k)).norm(), 1e-8);  // assimp keeps floats
+  const Eigen::Vector3d scale(2, -1, 0.5);
+  for (bool weld : {true, false}) {
+    TriMesh m = load_mesh(dir / "b.stl", {.scale = scale, .weld_positions = weld});
+    EXPECT_NEAR(compute_mass_properties(m).volume, 0.04 * 0.02 * 0.01, 1e-11) << "weld " << weld;
+    EXPECT_NEAR(m.bbox().sizes().x(), 0.08, 1e-8);
+  }
 }
 
 TEST(MeshIo, BadFilesNameTheFile) {

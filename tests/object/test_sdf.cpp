@@ -5,7 +5,7 @@
 #include <random>
 
 #include "models/object/exact.hpp"
-#include "models/object/mesh.hpp"
+#include "models/mesh/mesh.hpp"
 #include "models/object/repair.hpp"
 #include "models/object/sdf.hpp"
 

@@ -45,7 +45,7 @@ TEST(Capsules, FitContainsTheLinkVertices) {
     const Link& l = h.model.links[size_t(c.link)];
     const TriMesh& mesh = l.collision.empty() ? l.visual : l.collision;
     double worst = 0;  // circumscribed: every vertex within the radius of the segment
-    for (auto& v : mesh.V) {
+    for (auto& v : mesh.vertices) {
       double s, t;
       worst = std::max(worst, segment_closest(c.a, c.b, v, v, s, t) - c.radius);
     }

@@ -1,4 +1,4 @@
-#include "models/object/mesh.hpp"
+#include "models/mesh/mesh.hpp"
 
 #include <cmath>
 #include <map>
@@ -12,7 +12,7 @@
 #include "pipeline/core/error.hpp"
 #include "pipeline/core/io.hpp"
 
-namespace funco::object {
+namespace funco {
 
 double TriMesh::area() const {
   double a = 0;
@@ -26,6 +26,12 @@ Eigen::AlignedBox3d TriMesh::bbox() const {
   return b;
 }
 
+void TriMesh::append(const TriMesh& other, const Pose& T) {
+  const int base = int(vertices.size());
+  for (const auto& v : other.vertices) vertices.push_back(T * v);
+  for (const auto& t : other.triangles) triangles.push_back({t[0] + base, t[1] + base, t[2] + base});
+}
+
 namespace {
 
 struct KeyHash {
@@ -34,31 +40,39 @@ struct KeyHash {
 
 }  // namespace
 
-TriMesh load_mesh(const std::filesystem::path& path) {
+TriMesh load_mesh(const std::filesystem::path& path, const MeshImport& opt) {
   std::error_code ec;
   if (!std::filesystem::is_regular_file(path, ec)) fail_input(path.string(), "mesh file not found");
   Assimp::Importer importer;
-  // No JoinIdenticalVertices: STL gives per-face normals, which would keep corners apart; we weld ourselves.
-  const aiScene* scene = importer.ReadFile(path.string(), aiProcess_Triangulate);
+  importer.SetPropertyBool(AI_CONFIG_IMPORT_COLLADA_IGNORE_UP_DIRECTION, true);  // URDF meshes are already z-up
+  // Without the join, STL gives per-face normals that keep corners apart; position welding is done here.
+  const unsigned flags = aiProcess_Triangulate | aiProcess_PreTransformVertices |
+                         (opt.weld_positions ? 0u : unsigned(aiProcess_JoinIdenticalVertices));
+  const aiScene* scene = importer.ReadFile(path.string(), flags);
   if (!scene || !scene->mRootNode) fail_input(path.string(), std::string("cannot read mesh: ") + importer.GetErrorString());
   TriMesh mesh;
-  std::unordered_map<std::array<double, 3>, int, KeyHash> index;
+  std::unordered_map<std::array<double, 3>, int, KeyHash> welded;
   for (unsigned m = 0; m < scene->mNumMeshes; ++m) {
     const aiMesh* am = scene->mMeshes[m];
+    std::vector<int> index(am->mNumVertices);  // assimp's vertex -> ours
+    for (unsigned v = 0; v < am->mNumVertices; ++v) {
+      const aiVector3D& p = am->mVertices[v];
+      std::array<double, 3> xyz{p.x * opt.scale.x(), p.y * opt.scale.y(), p.z * opt.scale.z()};
+      if (!std::isfinite(xyz[0]) || !std::isfinite(xyz[1]) || !std::isfinite(xyz[2]))
+        fail_input(path.string(), "non-finite vertex coordinate (vertex " + std::to_string(v) + ")");
+      index[v] = int(mesh.vertices.size());
+      if (opt.weld_positions) {
+        for (double& c : xyz) c += 0.0;  // -0 and +0 weld together
+        index[v] = welded.emplace(xyz, index[v]).first->second;
+      }
+      if (index[v] == int(mesh.vertices.size())) mesh.vertices.emplace_back(xyz[0], xyz[1], xyz[2]);
+    }
     for (unsigned f = 0; f < am->mNumFaces; ++f) {
       const aiFace& face = am->mFaces[f];
       if (face.mNumIndices != 3) continue;  // points and lines carry no surface
       std::array<int, 3> tri{};
-      for (int k = 0; k < 3; ++k) {
-        const aiVector3D& v = am->mVertices[face.mIndices[k]];
-        std::array<double, 3> key{double(v.x), double(v.y), double(v.z)};
-        if (!std::isfinite(key[0]) || !std::isfinite(key[1]) || !std::isfinite(key[2]))
-          fail_input(path.string(), "non-finite vertex coordinate in face " + std::to_string(f));
-        key[0] += 0.0, key[1] += 0.0, key[2] += 0.0;  // -0 and +0 weld together
-        auto [it, inserted] = index.emplace(key, int(mesh.vertices.size()));
-        if (inserted) mesh.vertices.emplace_back(key[0], key[1], key[2]);
-        tri[k] = it->second;
-      }
+      for (int k = 0; k < 3; ++k) tri[size_t(k)] = index[face.mIndices[k]];
+      if (opt.scale.prod() < 0) std::swap(tri[1], tri[2]);  // a mirroring scale flips the winding
       mesh.triangles.push_back(tri);
     }
   }
@@ -85,11 +99,14 @@ size_t remove_degenerate_triangles(TriMesh& mesh) {
 
 TriMesh make_box(const Eigen::Vector3d& size) {
   TriMesh m;
-  Eigen::Vector3d h = size / 2;
+  const Eigen::Vector3d h = size / 2;
   for (int i = 0; i < 8; ++i) m.vertices.emplace_back((i & 1 ? 1 : -1) * h.x(), (i & 2 ? 1 : -1) * h.y(), (i & 4 ? 1 : -1) * h.z());
-  // Two triangles per face, counter-clockwise seen from outside.
-  m.triangles = {{0, 2, 1}, {1, 2, 3}, {4, 5, 6}, {5, 7, 6}, {0, 1, 4}, {1, 5, 4},
-                 {2, 6, 3}, {3, 6, 7}, {0, 4, 2}, {2, 4, 6}, {1, 3, 5}, {3, 7, 5}};
+  // One quad per face, counter-clockwise seen from outside, split along its first corner.
+  const int quads[6][4] = {{0, 2, 3, 1}, {4, 5, 7, 6}, {0, 1, 5, 4}, {2, 6, 7, 3}, {0, 4, 6, 2}, {1, 3, 7, 5}};
+  for (auto& q : quads) {
+    m.triangles.push_back({q[0], q[1], q[2]});
+    m.triangles.push_back({q[0], q[2], q[3]});
+  }
   return m;
 }
 
@@ -164,4 +181,4 @@ void save_stl(const std::filesystem::path& path, const TriMesh& mesh) {
   write_file_atomic(path, s.str());
 }
 
-}  // namespace funco::object
+}  // namespace funco
