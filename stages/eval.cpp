@@ -8,6 +8,7 @@
 #include "pipeline/core/cache.hpp"
 #include "pipeline/core/io.hpp"
 #include "stages/simulate.hpp"
+#include "stages/grasp_files.hpp"
 
 namespace funco {
 
@@ -36,7 +37,7 @@ nlohmann::json result_json(const grasps::GraspRecord& g, const eval::SimResult& 
 
 EvalStageResult run_eval_stage(const fs::path& cache_root, const fs::path& data_dir, const fs::path& grasp_file,
                                bool filter_mode, int jobs, bool force) {
-  auto records = grasps::read_grasps(grasp_file);
+  auto records = read_hand_grasps(grasp_file, data_dir);
   if (records.empty()) throw InputError(grasp_file.string() + ": no grasps");
   // Key: everything the simulation depends on, cheap to compute before simulating.
   eval::SimOptions opt;

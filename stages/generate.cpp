@@ -19,6 +19,7 @@
 #include "models/nn/kernels.hpp"
 #include "pipeline/core/error.hpp"
 #include "pipeline/core/io.hpp"
+#include "stages/grasp_files.hpp"
 
 namespace funco {
 
@@ -168,7 +169,7 @@ GenerateResult GenerateSession::run(const GenerateOptions& opt) {
     }
     r.timing.ik += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   }
-  if (!opt.out.empty()) grasps::write_grasps(opt.out, r.grasps);
+  if (!opt.out.empty()) write_hand_grasps(opt.out, r.grasps, impl_->data_dir);
   return r;
 }
 

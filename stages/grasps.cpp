@@ -14,6 +14,7 @@
 #include "pipeline/core/io.hpp"
 #include "pipeline/core/progress.hpp"
 #include "stages/simulate.hpp"
+#include "stages/grasp_files.hpp"
 
 namespace funco {
 
@@ -193,8 +194,9 @@ nlohmann::json pairs_json(const GraspsStageResult& res) {
   return pairs;
 }
 
-void write_stage_grasp_set(const fs::path& out, const GraspsStageResult& res, const GraspsStageOptions& opt) {
-  if (out.extension() != ".fgs") return grasps::write_grasps(out, res.survivors);
+void write_stage_grasp_set(const fs::path& out, const GraspsStageResult& res, const GraspsStageOptions& opt,
+                           const fs::path& data_dir) {
+  if (out.extension() != ".fgs") return write_hand_grasps(out, res.survivors, data_dir);
   grasps::GraspSetManifest m;
   m.generator = "funco grasps --build";
   m.generator_version = "grasps stage " + std::to_string(kStageVersion) + ", synth " + std::to_string(synth::kSynthVersion) +

@@ -55,7 +55,9 @@ GraspsStageResult run_grasps_stage(const std::filesystem::path& cache_root, cons
 
 // Writes the stage's survivors as a grasp set (.fgs) whose manifest records, per pair, the counters and the key
 // (what `resume_from` reads back); other extensions get the records only.
-void write_stage_grasp_set(const std::filesystem::path& out, const GraspsStageResult& res, const GraspsStageOptions& opt);
+// data_dir: the hands' URDFs, for a .pt output (D(R,O)'s layout).
+void write_stage_grasp_set(const std::filesystem::path& out, const GraspsStageResult& res, const GraspsStageOptions& opt,
+                           const std::filesystem::path& data_dir = {});
 nlohmann::json pairs_json(const GraspsStageResult& res);
 
 // Unfiltered candidates, n per hand x object (the synthesiser as a baseline method), deterministic per seed.

@@ -11,6 +11,7 @@
 #include "pipeline/core/cache.hpp"
 #include "pipeline/core/io.hpp"
 #include "stages/hands.hpp"
+#include "stages/grasp_files.hpp"
 
 namespace funco {
 
@@ -48,7 +49,7 @@ TargetSet load_target_set(const fs::path& path) {
 
 std::vector<TargetSet> run_targets_stage(const fs::path& cache_root, const fs::path& data_dir, const fs::path& grasp_file,
                                          const ObjectScaleFn& object_scale, bool force) {
-  std::vector<grasps::GraspRecord> records = grasps::read_grasps(grasp_file);
+  std::vector<grasps::GraspRecord> records = read_hand_grasps(grasp_file, data_dir);
   std::vector<std::string> hands;
   for (auto& r : records)
     if (std::find(hands.begin(), hands.end(), r.hand) == hands.end()) hands.push_back(r.hand);

@@ -180,6 +180,7 @@ GraspSet decode_grasp_set(std::string_view bytes, const std::string& where) {
 }
 
 void write_grasp_set(const std::filesystem::path& path, const std::vector<GraspRecord>& records, GraspSetManifest manifest) {
+  require_hand_layout(records, path.string());
   for (size_t i = 0; i < records.size(); ++i) {
     validate(records[i], path.string() + ": record " + std::to_string(i));
     if (uint64_t(records[i].q.size()) > kMaxJoints) fail_input(path.string(), "record with more than 1024 joints");

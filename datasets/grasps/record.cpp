@@ -32,6 +32,14 @@ void set_from_dro_q(GraspRecord& r, const Eigen::Ref<const Eigen::VectorXd>& dro
   if (dro_q.size() < 6) throw InputError("D(R,O) q needs at least 6 values (t, euler), got " + std::to_string(dro_q.size()));
   r.T_w = xyz_euler_to_pose(dro_q.head<6>());
   r.q = dro_q.tail(dro_q.size() - 6);
+  r.dro_layout = true;
+}
+
+void require_hand_layout(const std::vector<GraspRecord>& records, const std::string& where) {
+  for (size_t i = 0; i < records.size(); ++i)
+    if (records[i].dro_layout)
+      fail_input(where, "record " + std::to_string(i) + " (" + records[i].hand + ") is in D(R,O)'s layout; read the file with "
+                        "read_hand_grasps (the funco commands do) to convert it with the hand's URDF");
 }
 
 static void check_name(const std::string& s, const char* what, const std::string& where) {

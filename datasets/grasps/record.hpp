@@ -4,6 +4,7 @@
 #include <cstdint>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
@@ -19,6 +20,11 @@ struct GraspRecord {
   std::string method;                                      // optional: producer ("synth", "cmap", "funco", ...)
   std::optional<int64_t> seed;                             // optional: RNG seed that produced it
   std::optional<double> score;                             // optional: producer's score (energy, success, ...)
+  // Set by readers of D(R,O)'s layout (`dro_q`, .pt): T_w is then the pose of D(R,O)'s last virtual link and q its
+  // joint vector after the six virtual joints (mimic joints included), which differ from the hand's root pose and
+  // internal joints when its URDF mounts the root with an offset (ShadowHand: 90° about z) or has mimic joints.
+  // `read_hand_grasps` (stages/grasp_files.hpp) converts such records with the hand's model.
+  bool dro_layout = false;
 };
 
 using Vector6d = Eigen::Matrix<double, 6, 1>;
@@ -32,9 +38,13 @@ using funco::matrix_to_euler_xyz;
 Vector6d pose_to_xyz_euler(const Eigen::Isometry3d& T);
 Eigen::Isometry3d xyz_euler_to_pose(const Vector6d& v);
 
-// D(R,O) joint vector: [t(3), euler XYZ(3), joints(D)].
+// D(R,O) joint vector: [t(3), euler XYZ(3), joints(D)] from T_w and q as they are (no hand model involved).
 Eigen::VectorXd to_dro_q(const GraspRecord& r);
-void set_from_dro_q(GraspRecord& r, const Eigen::Ref<const Eigen::VectorXd>& dro_q);  // needs ≥ 6 values
+// The inverse; marks the record `dro_layout`. Needs ≥ 6 values.
+void set_from_dro_q(GraspRecord& r, const Eigen::Ref<const Eigen::VectorXd>& dro_q);
+// InputError naming `where` when a record is still in D(R,O)'s layout: the pose layout and .fgs files hold the
+// hand's root pose and internal joints only.
+void require_hand_layout(const std::vector<GraspRecord>& records, const std::string& where);
 
 // Checks a record is usable: names non-empty and free of separators (',', '"', whitespace), all numbers
 // finite, rotation orthonormal. InputError prefixed by `where`.

@@ -189,6 +189,7 @@ std::vector<GraspRecord> read_csv(const fs::path& path) { return parse_csv(read_
 
 void write_csv(const fs::path& path, const std::vector<GraspRecord>& records, Layout layout) {
   check_records(records, path);
+  if (layout == Layout::Pose) require_hand_layout(records, path.string());
   std::string out = layout == Layout::Dro ? "hand,object,dro_q,method,seed,score\n"
                                           : "hand,object,tx,ty,tz,qw,qx,qy,qz,q,method,seed,score\n";
   for (auto& r : records) {
@@ -290,6 +291,7 @@ std::vector<GraspRecord> read_jsonl(const fs::path& path) { return parse_jsonl(r
 
 void write_jsonl(const fs::path& path, const std::vector<GraspRecord>& records, Layout layout) {
   check_records(records, path);
+  if (layout == Layout::Pose) require_hand_layout(records, path.string());
   std::string out;
   auto arr = [](const Eigen::VectorXd& v) {
     std::string s = "[";

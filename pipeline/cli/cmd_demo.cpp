@@ -20,6 +20,7 @@
 #include "stages/eval.hpp"
 #include "stages/generate.hpp"
 #include "stages/hands.hpp"
+#include "stages/grasp_files.hpp"
 
 namespace funco::cli {
 namespace {
@@ -55,7 +56,7 @@ void generated_section(const Globals& g, const fs::path& data, const fs::path& d
     all.insert(all.end(), r.grasps.begin(), r.grasps.end());
   }
   const fs::path grasps_file = dir / "generated.csv";
-  grasps::write_grasps(grasps_file, all);
+  write_hand_grasps(grasps_file, all, g.optional_data_dir());
   EvalStageResult ev = run_eval_stage(g.cache_dir(), data, grasps_file, false, g.jobs);
   const fs::path results = dir / "generated.eval.json";
   write_file_atomic(results, ev.doc.dump(1) + "\n");

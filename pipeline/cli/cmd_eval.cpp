@@ -19,6 +19,7 @@
 #include "eval/simulator.hpp"
 #include "pipeline/cli/command.hpp"
 #include "pipeline/core/error.hpp"
+#include "stages/grasp_files.hpp"
 
 namespace funco::cli {
 namespace {
@@ -105,7 +106,7 @@ Registrar reg("eval", "simulate grasps with the D(R,O) protocol (Simbody): --gra
       rec.T_w = grasp.T_w.iso();
       rec.q = grasp.q;
       rec.method = "approach-seed";
-      grasps::write_grasps(save, {rec});
+      write_hand_grasps(save, {rec}, g.optional_data_dir());
     }
     eval::pin_blas_threads();
     auto r = sim.simulate(grasp.T_w, grasp.q);

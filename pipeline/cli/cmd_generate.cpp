@@ -22,6 +22,7 @@
 #include "pipeline/core/error.hpp"
 #include "stages/generate.hpp"
 #include "training/optim.hpp"
+#include "stages/grasp_files.hpp"
 
 namespace funco::cli {
 namespace {
@@ -54,7 +55,7 @@ void generate_sweep(const Globals& g, GenerateOptions o, std::vector<std::string
       bar.tick();
     }
   bar.finish();
-  grasps::write_grasps(out, all);
+  write_hand_grasps(out, all, g.optional_data_dir());
   const double n = std::max<double>(1, double(all.size()));
   nlohmann::json j = {{"grasps", all.size()}, {"hands", hands}, {"objects", objects}, {"out", out},
                       {"per_grasp_s", {{"encode", t.encode / n}, {"diffusion", t.diffusion / n}, {"ik", t.ik / n}}}};

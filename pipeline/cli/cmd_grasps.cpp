@@ -11,6 +11,7 @@
 #include "datasets/hand/hand_registry.hpp"
 #include "pipeline/core/error.hpp"
 #include "stages/grasps.hpp"
+#include "stages/grasp_files.hpp"
 
 namespace funco::cli {
 namespace {
@@ -57,7 +58,7 @@ Registrar grasps_cmd("grasps", "training grasp set: synthesise + filter (--build
     opt.jobs = g.jobs;
     if (stats) {
       std::filesystem::path f = file.empty() ? default_grasp_set() : std::filesystem::path(file);
-      auto records = grasps::read_grasps(f);
+      auto records = read_hand_grasps(f, g.optional_data_dir());
       auto s = grasp_set_stats(g.optional_data_dir(), records);
       s["file"] = f.string();
       emit(g, s, f.string() + ": " + stats_text(s));
@@ -68,7 +69,7 @@ Registrar grasps_cmd("grasps", "training grasp set: synthesise + filter (--build
       auto records = synthesize_candidates(g.cache_dir(), g.data_dir(), opt, candidates);
       if (!method.empty())
         for (auto& r : records) r.method = method;
-      grasps::write_grasps(out, records);
+      write_hand_grasps(out, records, g.optional_data_dir());
       nlohmann::json j = grasp_set_stats(g.optional_data_dir(), records);
       j["out"] = out;
       emit(g, j, stats_text(j) + "-> " + out + "\n");
@@ -78,7 +79,7 @@ Registrar grasps_cmd("grasps", "training grasp set: synthesise + filter (--build
       if (out.empty()) throw InputError("grasps --merge: --out FILE is required");
       std::vector<grasps::GraspRecord> all;
       for (const auto& f : merge) {
-        auto r = grasps::read_grasps(f);
+        auto r = read_hand_grasps(f, g.optional_data_dir());
         all.insert(all.end(), r.begin(), r.end());
       }
       if (std::filesystem::path(out).extension() == ".fgs") {
@@ -86,7 +87,7 @@ Registrar grasps_cmd("grasps", "training grasp set: synthesise + filter (--build
         m.generator = "funco grasps --merge", m.generator_version = "1", m.extra = {{"inputs", merge}};
         grasps::write_grasp_set(out, all, m);
       } else {
-        grasps::write_grasps(out, all);
+        write_hand_grasps(out, all, g.optional_data_dir());
       }
       nlohmann::json j = grasp_set_stats(g.optional_data_dir(), all);
       j["out"] = out;
@@ -95,9 +96,9 @@ Registrar grasps_cmd("grasps", "training grasp set: synthesise + filter (--build
     }
     if (!filter_file.empty()) {
       if (out.empty()) throw InputError("grasps --filter: --out FILE is required");
-      auto records = grasps::read_grasps(filter_file);
+      auto records = read_hand_grasps(filter_file, g.data_dir());
       auto kept = filter_grasps(g.cache_dir(), g.data_dir(), records, filter_file, g.jobs);
-      grasps::write_grasps(out, kept);
+      write_hand_grasps(out, kept, g.optional_data_dir());
       nlohmann::json j = {{"input", filter_file}, {"grasps", records.size()}, {"survivors", kept.size()}, {"out", out}};
       emit(g, j, std::to_string(kept.size()) + " of " + std::to_string(records.size()) + " grasps survive the filter -> " + out + "\n");
       return;
@@ -122,7 +123,7 @@ Registrar grasps_cmd("grasps", "training grasp set: synthesise + filter (--build
     j["synth_cpu_s"] = synth_cpu;
     j["filter_cpu_s"] = filter_cpu;
     if (!out.empty()) {
-      write_stage_grasp_set(out, res, opt);
+      write_stage_grasp_set(out, res, opt, g.optional_data_dir());
       j["out"] = out;
     }
     int resumed = 0;

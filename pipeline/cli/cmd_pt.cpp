@@ -13,6 +13,7 @@
 #include "datasets/torch/zip.hpp"
 #include "pipeline/cli/command.hpp"
 #include "pipeline/core/io.hpp"
+#include "stages/grasp_files.hpp"
 
 namespace funco::cli {
 namespace {
@@ -31,7 +32,8 @@ Registrar reg("pt", "print the structure of a PyTorch .pt file (keys, types, ten
                   pt::PyValue v = pt::load_bytes(bytes, file);
                   if (!export_to.empty()) {
                     auto d = grasps::cmap_from_value(v, file);
-                    grasps::write_grasps(export_to, d.records);
+                    convert_to_hand_layout(d.records, g.optional_data_dir(), file);
+                    write_hand_grasps(export_to, d.records, g.optional_data_dir());
                     nlohmann::json out = {{"file", file}, {"export", export_to}, {"records", d.records.size()}};
                     emit(g, out, file + ": wrote " + std::to_string(d.records.size()) + " grasps to " + export_to + "\n");
                     return;

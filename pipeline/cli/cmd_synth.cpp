@@ -19,6 +19,7 @@
 #include "models/render/canvas.hpp"
 #include "pipeline/cli/command.hpp"
 #include "pipeline/core/error.hpp"
+#include "stages/grasp_files.hpp"
 
 namespace funco::cli {
 namespace {
@@ -134,7 +135,7 @@ Registrar reg("synth", "synthesise candidate grasps for a hand x object (--filte
       for (auto& [why, count] : f.failures) text << "    " << why << ": " << count << "\n";
     }
     if (!out.empty()) {
-      grasps::write_grasps(out, keep);
+      write_hand_grasps(out, keep, g.optional_data_dir());
       res["out"] = out;
       res["written"] = keep.size();
       text << "  wrote " << keep.size() << " grasps to " << out << "\n";

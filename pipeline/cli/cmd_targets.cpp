@@ -8,6 +8,7 @@
 #include "models/funco/realiser.hpp"
 #include "pipeline/cli/command.hpp"
 #include "stages/targets.hpp"
+#include "stages/grasp_files.hpp"
 
 namespace funco::cli {
 namespace {
@@ -55,7 +56,7 @@ Registrar targets_cmd("targets", "grasp file -> cached part-pose targets per han
                       fit.mean * 1e3, fit.max * 1e3);
         text << buf;
       }
-      grasps::write_grasps(realise, all);
+      write_hand_grasps(realise, all, g.optional_data_dir());
       out["realised"] = realise;
       text << "-> " << realise << "\n";
     }

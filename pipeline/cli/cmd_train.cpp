@@ -7,6 +7,7 @@
 #include "pipeline/cli/command.hpp"
 #include "pipeline/core/error.hpp"
 #include "stages/train.hpp"
+#include "stages/grasp_files.hpp"
 
 namespace funco::cli {
 namespace {
@@ -59,7 +60,7 @@ Registrar train_cmd("train", "train the FunCo model: --config cpu|paper|tiny|FIL
       so.per_object = per_object, so.simulate = simulate, so.jobs = g.jobs;
       if (so.hands.empty() || so.objects.empty()) throw InputError("--make-seeds: give --hands and --objects");
       auto recs = make_seed_grasps(g.cache_dir(), g.data_dir(), so);
-      grasps::write_grasps(seeds_out, recs);
+      write_hand_grasps(seeds_out, recs, g.optional_data_dir());
       emit(g, {{"seed_grasps", seeds_out}, {"grasps", int64_t(recs.size())}},
            std::to_string(recs.size()) + " seed grasps written to " + seeds_out + "\n");
       return;

@@ -1,0 +1,25 @@
+#pragma once
+// Grasp files as the funco commands read and write them: records in D(R,O)'s layout (`dro_q` columns, a
+// cmap_dataset.pt) are converted with each hand's URDF (its root mount and mimic joints, HandModel::from_dro_q)
+// into the hand's root pose + internal joints, and a .pt is written back in D(R,O)'s layout the same way, so
+// D(R,O)'s own code reads it. The plain readers in datasets/grasps leave D(R,O) records as they are.
+#include <filesystem>
+#include <vector>
+
+#include "datasets/grasps/record.hpp"
+#include "models/hand/hand_model.hpp"
+
+namespace funco {
+
+// In place; `where` names the source in errors (a joint vector of the wrong length for the hand).
+void to_hand_layout(grasps::GraspRecord& r, const HandModel& hand, const std::string& where);
+void to_dro_layout(grasps::GraspRecord& r, const HandModel& hand);
+
+// Every D(R,O)-layout record of `records` (each hand's model loaded once from data_dir).
+void convert_to_hand_layout(std::vector<grasps::GraspRecord>& records, const std::filesystem::path& data_dir,
+                            const std::string& where);
+std::vector<grasps::GraspRecord> read_hand_grasps(const std::filesystem::path& file, const std::filesystem::path& data_dir);
+void write_hand_grasps(const std::filesystem::path& file, std::vector<grasps::GraspRecord> records,
+                       const std::filesystem::path& data_dir);
+
+}  // namespace funco
