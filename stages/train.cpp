@@ -1,7 +1,6 @@
 #include "stages/train.hpp"
 
-#include "stages/simulate.hpp"
-
+#include "stages/simulate.hpp"  // object_model
 #include "stages/vqvae.hpp"
 
 #include <algorithm>
@@ -9,7 +8,6 @@
 #include <cstdlib>
 #include <map>
 #include <memory>
-#include <random>
 #include <sstream>
 
 #include <opencv2/imgproc.hpp>
@@ -20,8 +18,6 @@
 #include "models/funco/checkpoint.hpp"
 #include "models/funco/object_input.hpp"
 #include "models/nn/kernels.hpp"
-#include "eval/contact_shape.hpp"
-#include "eval/grasp_seed.hpp"
 #include "models/render/canvas.hpp"
 #include "pipeline/core/error.hpp"
 #include "pipeline/core/io.hpp"
@@ -355,91 +351,6 @@ TrainResult run_train_stage(const fs::path& cache_root, const fs::path& data_dir
                  log.contact, log.val_loss, log.seconds);
   }
   return res;
-}
-
-}  // namespace funco
-
-// ---------------------------------------------------------------- seed grasps
-
-namespace funco {
-namespace {
-
-// The object turned by R about its origin: sdf(p) = base(Rᵀp).
-class RotatedShape : public eval::ContactShape {
- public:
-  RotatedShape(std::shared_ptr<const eval::ContactShape> base, const Eigen::Matrix3d& R) : base_(std::move(base)), R_(R) {}
-  double sdf(const Eigen::Vector3d& p, Eigen::Vector3d& grad) const override {
-    Eigen::Vector3d g;
-    double d = base_->sdf(R_.transpose() * p, g);
-    grad = R_ * g;
-    return d;
-  }
-  using eval::ContactShape::sdf;
-  eval::ShapeMass mass(double density) const override {
-    eval::ShapeMass m = base_->mass(density);
-    m.com = R_ * m.com;
-    m.inertia = R_ * m.inertia * R_.transpose();
-    return m;
-  }
-  TriMesh mesh() const override {
-    TriMesh t = base_->mesh();
-    for (auto& v : t.vertices) v = R_ * v;
-    return t;
-  }
-  double bounding_radius() const override { return base_->bounding_radius(); }
-  std::string name() const override { return base_->name(); }
-
- private:
-  std::shared_ptr<const eval::ContactShape> base_;
-  Eigen::Matrix3d R_;
-};
-
-}  // namespace
-
-std::vector<grasps::GraspRecord> make_seed_grasps(const fs::path& cache_root, const fs::path& data_dir,
-                                                  const SeedGraspOptions& opt) {
-  std::vector<grasps::GraspRecord> out;
-  std::mt19937_64 rng(opt.seed);
-  std::normal_distribution<double> normal;
-  for (const std::string& hn : opt.hands) {
-    LoadedHand hand = load_hand(data_dir, hn);
-    for (const std::string& on : opt.objects) {
-      auto base = object_shape(cache_root, data_dir, on);
-      std::vector<std::unique_ptr<eval::GraspSimulator>> sims;
-      std::vector<eval::GraspInput> inputs;
-      std::vector<Eigen::Matrix3d> rots;
-      for (int i = 0; i < opt.per_object; ++i) {
-        Eigen::Quaterniond qr(normal(rng), normal(rng), normal(rng), normal(rng));
-        Eigen::Matrix3d R = qr.normalized().toRotationMatrix();
-        auto shape = std::make_shared<RotatedShape>(base, R);
-        sims.push_back(std::make_unique<eval::GraspSimulator>(hand.model, hand.functional, shape));
-        eval::SeedOptions so;
-        so.forward_offset = 0.02 * (uniform01(rng) - 0.3);
-        eval::GraspInput g = eval::approach_grasp(*sims.back(), so);
-        // Back into the object frame: the rotated object is R·object, so T_object = Rᵀ·T.
-        g.T_w = Pose{R.transpose(), Eigen::Vector3d::Zero()} * g.T_w;
-        inputs.push_back(g);
-        rots.push_back(R);
-      }
-      std::vector<bool> keep(inputs.size(), true);
-      if (opt.simulate) {
-        eval::GraspSimulator sim(hand.model, hand.functional, base);
-        auto res = eval::evaluate_grasps(sim, inputs, opt.jobs, "seed " + hn + " " + on);
-        for (size_t i = 0; i < res.size(); ++i) keep[i] = res[i].success;
-      }
-      for (size_t i = 0; i < inputs.size(); ++i) {
-        if (!keep[i]) continue;
-        grasps::GraspRecord r;
-        r.hand = hn, r.object = on;
-        r.T_w = inputs[i].T_w.iso();
-        r.q = inputs[i].q;
-        r.method = "approach-seed";
-        r.seed = int64_t(opt.seed);
-        out.push_back(std::move(r));
-      }
-    }
-  }
-  return out;
 }
 
 }  // namespace funco

@@ -58,18 +58,4 @@ TrainResult run_train_stage(const std::filesystem::path& cache_root, const std::
 
 namespace funco {
 
-// Training grasps made without the synthesiser (until its set exists): eval::approach_grasp (palm toward the
-// object along the wrist's closing axis, fingers closed to contact) on the object turned by `per_object`
-// random rotations, mapped back into the object frame. Optionally kept only when they pass the simulator
-// (validate mode). Objects: "dataset+name" of the object cache.
-struct SeedGraspOptions {
-  std::vector<std::string> hands, objects;
-  int per_object = 20;
-  uint64_t seed = 1;
-  bool simulate = false;  // keep only grasps that succeed in the §9 protocol
-  int jobs = 0;
-};
-std::vector<grasps::GraspRecord> make_seed_grasps(const std::filesystem::path& cache_root, const std::filesystem::path& data_dir,
-                                                  const SeedGraspOptions& opt);
-
 }  // namespace funco

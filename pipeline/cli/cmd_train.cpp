@@ -1,5 +1,4 @@
-// `funco train`: trains the FunCo model on a grasp file (resumable run directory), or with --make-seeds writes
-// a seed grasp file (approach grasps on randomly turned objects) to train on before the synthesised set exists.
+// `funco train`: trains the FunCo model on a grasp file (resumable run directory), or exports a run's checkpoint.
 #include <sstream>
 
 #include "datasets/grasps/text_io.hpp"
@@ -7,28 +6,16 @@
 #include "pipeline/cli/command.hpp"
 #include "pipeline/core/error.hpp"
 #include "stages/train.hpp"
-#include "stages/grasp_files.hpp"
 
 namespace funco::cli {
 namespace {
 
-std::vector<std::string> split_list(const std::string& s) {
-  std::vector<std::string> out;
-  std::stringstream ss(s);
-  std::string item;
-  while (std::getline(ss, item, ','))
-    if (!item.empty()) out.push_back(item);
-  return out;
-}
-
 Registrar train_cmd("train", "train the FunCo model: --config cpu|paper|tiny|FILE --grasps F --out DIR (resumes DIR/last.ckpt)",
                     [](CLI::App& sub, Globals& g) {
   static TrainOptions o;
-  static std::string config = "cpu", grasps, out, vqvae, init, seeds_out, hands, objects;
+  static std::string config = "cpu", grasps, out, vqvae, init;
   static int64_t epochs = -1, batch = -1, steps = 0;
   static float lr = -1;
-  static int per_object = 20;
-  static bool simulate = false;
   sub.add_option("--config", config, "model config: paper | cpu | tiny | path to a JSON file (configs/)");
   sub.add_option("--grasps", grasps, "training grasp file (.csv, .jsonl, .fgs, .pt)");
   sub.add_option("--out", out, "run directory (last.ckpt, loss.csv, loss.png); an existing last.ckpt is resumed");
@@ -37,13 +24,8 @@ Registrar train_cmd("train", "train the FunCo model: --config cpu|paper|tiny|FIL
   sub.add_option("--batch", batch, "override the config's batch (grasps per step)");
   sub.add_option("--steps-per-epoch", steps, "steps per epoch (default: train grasps / batch)");
   sub.add_option("--vqvae", vqvae, "frozen VQ-VAE checkpoint (default: an untrained, seeded encoder)");
-  sub.add_option("--init", init, "warm start a new --out from this checkpoint's weights (same config; fresh optimiser "
-                                 "and epochs), e.g. models/checkpoints/funco_cpu.ckpt on a larger grasp set");
-  sub.add_option("--make-seeds", seeds_out, "instead of training: write seed grasps (approach grasps) to this file");
-  sub.add_option("--hands", hands, "with --make-seeds: comma-separated hands");
-  sub.add_option("--objects", objects, "with --make-seeds: comma-separated objects (dataset+name)");
-  sub.add_option("--per-object", per_object, "with --make-seeds: grasps per hand and object");
-  sub.add_flag("--simulate", simulate, "with --make-seeds: keep only grasps that pass the simulator");
+  sub.add_option("--init", init, "warm start a new --out from this checkpoint's weights (same architecture; fresh optimiser "
+                                 "and epochs; lr and loss weights from --config/--lr), e.g. models/checkpoints/funco_cpu.ckpt on a larger grasp set");
   static std::string export_to;
   sub.add_option("--export", export_to, "instead of training: write --out DIR's last.ckpt without optimiser state to FILE");
   sub.callback([&g] {
@@ -52,17 +34,6 @@ Registrar train_cmd("train", "train the FunCo model: --config cpu|paper|tiny|FIL
       auto ck = model::load_funco_checkpoint(std::filesystem::path(out) / "last.ckpt");
       model::save_funco_checkpoint(export_to, *ck.model, *ck.vqvae, nullptr, ck.meta);
       emit(g, {{"exported", export_to}, {"bytes", std::filesystem::file_size(export_to)}}, "wrote " + export_to + "\n");
-      return;
-    }
-    if (!seeds_out.empty()) {
-      SeedGraspOptions so;
-      so.hands = split_list(hands), so.objects = split_list(objects);
-      so.per_object = per_object, so.simulate = simulate, so.jobs = g.jobs;
-      if (so.hands.empty() || so.objects.empty()) throw InputError("--make-seeds: give --hands and --objects");
-      auto recs = make_seed_grasps(g.cache_dir(), g.data_dir(), so);
-      write_hand_grasps(seeds_out, recs, g.optional_data_dir());
-      emit(g, {{"seed_grasps", seeds_out}, {"grasps", int64_t(recs.size())}},
-           std::to_string(recs.size()) + " seed grasps written to " + seeds_out + "\n");
       return;
     }
     if (grasps.empty() || out.empty()) throw InputError("train: give --grasps FILE and --out DIR");
