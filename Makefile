@@ -64,12 +64,14 @@ grasps-stats: build
 TRAIN_GRASPS ?= $(GRASP_SET)
 TRAIN_DIR    ?= out/train/cpu
 EPOCHS       ?= 30
-# TRAIN_INIT=models/checkpoints/funco_cpu.ckpt warm-starts a new TRAIN_DIR from the committed weights.
+# TRAIN_INIT=models/checkpoints/funco_cpu.ckpt warm-starts a new TRAIN_DIR from the committed weights;
+# TRAIN_CONFIG=configs/cpu_finetune.json is the lower learning rate and heavier penetration term used for that.
 TRAIN_INIT   ?=
+TRAIN_CONFIG ?= cpu
 train: build
 	@mkdir -p $(TRAIN_DIR)
 	$(RUN) grasps --merge $(TRAIN_GRASPS),$(HELDOUT_SET) --out $(TRAIN_DIR)/grasps.fgs
-	$(FUNCO) --cache $(CACHE) $(if $(DATA),--data $(DATA),) --jobs 1 train --config cpu --grasps $(TRAIN_DIR)/grasps.fgs --out $(TRAIN_DIR) --epochs $(EPOCHS) $(if $(TRAIN_INIT),--init $(TRAIN_INIT),)
+	$(FUNCO) --cache $(CACHE) $(if $(DATA),--data $(DATA),) --jobs 1 train --config $(TRAIN_CONFIG) --grasps $(TRAIN_DIR)/grasps.fgs --out $(TRAIN_DIR) --epochs $(EPOCHS) $(if $(TRAIN_INIT),--init $(TRAIN_INIT),)
 	$(FUNCO) train --out $(TRAIN_DIR) --export models/checkpoints/funco_cpu.ckpt
 	cp $(TRAIN_DIR)/loss.csv models/checkpoints/funco_cpu.loss.csv
 

@@ -1,5 +1,6 @@
 #include "stages/generate.hpp"
 
+#include "stages/hands.hpp"
 #include "stages/simulate.hpp"
 
 #include <algorithm>
@@ -100,7 +101,7 @@ struct GenerateSession::Impl {
     if (!h) {
       auto fresh = std::make_unique<Hand>();
       fresh->loaded = load_hand(data_dir, name);
-      fresh->tensors = make_hand_tensors(fresh->loaded.model, fresh->loaded.functional);  // the cached defaults (16 refs, seed 1)
+      fresh->tensors = stage_hand_tensors(cache_root, data_dir, name, fresh->loaded);
       fresh->gen = std::make_unique<model::Generator>(*ck.model, *ck.vqvae, fresh->loaded.model, fresh->loaded.functional,
                                                       fresh->tensors);
       h = std::move(fresh);

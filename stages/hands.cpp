@@ -15,6 +15,12 @@ std::string hand_item(const std::string& hand, const FunctionalOptions& opt) {
   return hand + (opt.fpa ? "" : ".nofpa") + (opt.cfa ? "" : ".nocfa");
 }
 
+HandTensors stage_hand_tensors(const fs::path& cache_root, const fs::path& data_dir, const std::string& hand,
+                               const LoadedHand& loaded) {
+  if (fs::path(hand).extension() == ".yaml") return make_hand_tensors(loaded.model, loaded.functional);
+  return std::move(run_hands_stage(cache_root, data_dir, {hand}, {}, 1).front().tensors);
+}
+
 std::vector<HandsStageResult> run_hands_stage(const fs::path& cache_root, const fs::path& data_dir,
                                               const std::vector<std::string>& hands, const FunctionalOptions& opt,
                                               int jobs, bool force) {

@@ -98,10 +98,10 @@ std::vector<TargetSet> run_targets_stage(const fs::path& cache_root, const fs::p
   return out;
 }
 
-std::vector<grasps::GraspRecord> realise_targets(const fs::path& data_dir, const TargetSet& t, int max_grasps, uint64_t seed,
+std::vector<grasps::GraspRecord> realise_targets(const fs::path& cache_root, const fs::path& data_dir, const TargetSet& t, int max_grasps, uint64_t seed,
                                                  std::vector<double>* ik_rms) {
   LoadedHand hand = load_hand(data_dir, t.hand);
-  HandTensors tensors = make_hand_tensors(hand.model, hand.functional);  // the generator's (16 refs, seed 1)
+  HandTensors tensors = stage_hand_tensors(cache_root, data_dir, t.hand, hand);  // the generator's
   PartRealiser realiser(hand.model, hand.functional, tensors);
   const size_t n = t.targets.size(), take = max_grasps > 0 ? std::min(n, size_t(max_grasps)) : n;
   std::vector<grasps::GraspRecord> out;

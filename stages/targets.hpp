@@ -31,7 +31,8 @@ std::vector<TargetSet> run_targets_stage(const std::filesystem::path& cache_root
 // (evenly strided; 0 = all) → x0 against a reference drawn per grasp from `seed` → the generator's IK → a grasp
 // record (method "targets+ik"). Simulating those against the originals measures how much of a hand's data the
 // state + IK can represent: the ceiling of a perfect denoiser. `ik_rms` (optional) gets each solve's fit (m).
-std::vector<grasps::GraspRecord> realise_targets(const std::filesystem::path& data_dir, const TargetSet& t,
+std::vector<grasps::GraspRecord> realise_targets(const std::filesystem::path& cache_root, const std::filesystem::path& data_dir,
+                                                 const TargetSet& t,
                                                  int max_grasps, uint64_t seed, std::vector<double>* ik_rms = nullptr);
 
 void save_target_set(const std::filesystem::path& path, const TargetSet& t);

@@ -47,7 +47,7 @@ Registrar targets_cmd("targets", "grasp file -> cached part-pose targets per han
       std::vector<grasps::GraspRecord> all;
       for (auto& t : sets) {
         std::vector<double> rms;
-        for (auto& r : realise_targets(g.data_dir(), t, per_hand, seed, &rms)) all.push_back(std::move(r));
+        for (auto& r : realise_targets(g.cache_dir(), g.data_dir(), t, per_hand, seed, &rms)) all.push_back(std::move(r));
         const IkFitSummary fit = summarise_ik_fit(rms);
         for (auto& h : out["hands"])
           if (h["hand"] == t.hand) h["realised"] = {{"grasps", rms.size()}, {"ik_rms_mean_m", fit.mean}, {"ik_rms_max_m", fit.max}};

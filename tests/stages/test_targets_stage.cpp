@@ -82,7 +82,7 @@ TEST(TargetsStage, RealisedTargetsPutThePartsBack) {
   grasps::write_grasps(dir / "g.csv", records);
   auto sets = run_targets_stage(dir / "cache", {}, dir / "g.csv", [](const std::string&) { return 0.05; });
   std::vector<double> rms;
-  auto back = realise_targets({}, sets[0], 3, 7, &rms);
+  auto back = realise_targets(dir / "cache", {}, sets[0], 3, 7, &rms);
   ASSERT_EQ(back.size(), 3u);
   ASSERT_EQ(rms.size(), 3u);
   LoadedHand h = load_hand({}, "parametric");
