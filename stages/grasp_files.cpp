@@ -1,8 +1,8 @@
 #include "stages/grasp_files.hpp"
 
 #include <map>
-#include <string>
 #include <stdexcept>
+#include <string>
 
 #include "datasets/grasps/text_io.hpp"
 #include "datasets/hand/hand_registry.hpp"

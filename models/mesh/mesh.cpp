@@ -45,7 +45,8 @@ TriMesh load_mesh(const std::filesystem::path& path, const MeshImport& opt) {
   if (!std::filesystem::is_regular_file(path, ec)) fail_input(path.string(), "mesh file not found");
   Assimp::Importer importer;
   importer.SetPropertyBool(AI_CONFIG_IMPORT_COLLADA_IGNORE_UP_DIRECTION, true);  // URDF meshes are already z-up
-  // Without the join, STL gives per-face normals that keep corners apart; position welding is done here.
+  // assimp's join compares normals too, so an STL's corners (per-face normals) would stay apart: objects weld by
+  // position below instead.
   const unsigned flags = aiProcess_Triangulate | aiProcess_PreTransformVertices |
                          (opt.weld_positions ? 0u : unsigned(aiProcess_JoinIdenticalVertices));
   const aiScene* scene = importer.ReadFile(path.string(), flags);
