@@ -99,8 +99,7 @@ std::vector<SurfaceSample> sample_surface(const HandModel& m, int n, uint64_t se
   for (int li : chosen) {
     const TriMesh& mesh = collision ? m.links[li].collision : m.links[li].visual;
     for (int f = 0; f < int(mesh.triangles.size()); ++f) {
-      const auto& t = mesh.triangles[f];
-      double a = 0.5 * (mesh.vertices[t[1]] - mesh.vertices[t[0]]).cross(mesh.vertices[t[2]] - mesh.vertices[t[0]]).norm();
+      const double a = mesh.triangle_area(size_t(f));
       if (a <= 0) continue;
       total += a;
       tris.push_back({li, &mesh, f});

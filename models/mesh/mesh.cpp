@@ -16,7 +16,7 @@ namespace funco {
 
 double TriMesh::area() const {
   double a = 0;
-  for (size_t t = 0; t < triangles.size(); ++t) a += 0.5 * (corner(t, 1) - corner(t, 0)).cross(corner(t, 2) - corner(t, 0)).norm();
+  for (size_t t = 0; t < triangles.size(); ++t) a += triangle_area(t);
   return a;
 }
 

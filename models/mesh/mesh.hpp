@@ -22,6 +22,9 @@ struct TriMesh {
   size_t num_triangles() const { return triangles.size(); }
   Eigen::Vector3d corner(size_t t, int k) const { return vertices[size_t(triangles[t][k])]; }
   bool empty() const { return triangles.empty(); }
+  double triangle_area(size_t t) const {
+    return 0.5 * (corner(t, 1) - corner(t, 0)).cross(corner(t, 2) - corner(t, 0)).norm();
+  }
   double area() const;
   Eigen::AlignedBox3d bbox() const;
   void append(const TriMesh& other, const Pose& T = Pose::identity());  // other's vertices mapped through T

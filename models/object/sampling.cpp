@@ -12,7 +12,7 @@ SurfaceSamples sample_surface(const TriMesh& mesh, size_t n, uint64_t seed) {
   std::vector<double> cdf(mesh.num_triangles());
   double total = 0;
   for (size_t t = 0; t < mesh.num_triangles(); ++t) {
-    total += 0.5 * (mesh.corner(t, 1) - mesh.corner(t, 0)).cross(mesh.corner(t, 2) - mesh.corner(t, 0)).norm();
+    total += mesh.triangle_area(t);
     cdf[t] = total;
   }
   if (!(total > 0)) throw InputError("sample_surface: mesh has zero surface area");
