@@ -167,16 +167,20 @@ TrainResult run_train_stage(const fs::path& cache_root, const fs::path& data_dir
   // noise schedule), so it may change the learning rate, loss weights or batch.
   auto load_matching = [&](const fs::path& path, bool weights_only) {
     auto l = std::make_unique<model::LoadedFunco>(model::load_funco_checkpoint(path));
-    nlohmann::json a = nlohmann::json::parse(l->config.to_json()), b = nlohmann::json::parse(cfg.to_json());
-    a.erase("epochs"), b.erase("epochs"), b["object_dim"] = a["object_dim"];
-    if (weights_only)
-      for (const char* k : {"name", "ddim_steps", "ddim_eta", "noise_scale", "lambda_p", "lambda_c", "contact_threshold", "lr",
-                            "lr_step", "lr_gamma", "batch", "timesteps_per_grasp", "clip", "surface_points", "seed"})
-        a.erase(k), b.erase(k);
-    if (a != b)
+    model::FuncoConfig want = cfg;
+    want.object_dim = l->config.object_dim;  // set from the checkpoint's own VQ-VAE below
+    want.epochs = l->config.epochs;          // a resume may run longer
+    using P = model::ConfigPart;
+    auto diff = weights_only ? l->config.differences(want, {P::architecture, P::schedule})
+                             : l->config.differences(want, {P::architecture, P::schedule, P::sampling, P::loss, P::training});
+    if (!weights_only && l->config.name != cfg.name) diff.insert(diff.begin(), "name");
+    if (!diff.empty()) {
+      std::string fields;
+      for (auto& f : diff) fields += (fields.empty() ? "" : ", ") + f;
       fail_input(path.string(), "was trained with another " + std::string(weights_only ? "architecture" : "config") + " ('" +
-                                    l->config.name + "'); use the same --config" +
+                                    l->config.name + "'; differs in " + fields + "); use the same --config" +
                                     (weights_only ? "" : "/--lr/--batch") + (path == ckpt ? " or a new --out" : ""));
+    }
     return l;
   };
   if (fs::exists(ckpt)) {

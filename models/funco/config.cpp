@@ -65,17 +65,21 @@ void FuncoConfig::validate() const {
   need(batch > 0 && timesteps_per_grasp > 0 && surface_points > 0 && clip >= 0, "batch, timesteps_per_grasp, surface_points must be positive");
 }
 
+std::vector<std::string> FuncoConfig::differences(const FuncoConfig& o, std::initializer_list<ConfigPart> parts) const {
+  std::vector<std::string> out;
+  auto in = [&](ConfigPart p) { return std::find(parts.begin(), parts.end(), p) != parts.end(); };
+#define FUNCO_DIFF(field, part) \
+  if (in(ConfigPart::part) && field != o.field) out.push_back(#field);
+  FUNCO_CONFIG_FIELDS(FUNCO_DIFF)
+#undef FUNCO_DIFF
+  return out;
+}
+
 std::string FuncoConfig::to_json() const {
-  nlohmann::json j = {{"model", "funco"},        {"name", name},           {"slots", slots},
-                      {"node_dim", node_dim},    {"rel_dim", rel_dim},     {"units", units},
-                      {"heads", heads},          {"ffn_mult", ffn_mult},   {"pointnet", pointnet},
-                      {"mp_layers", mp_layers},  {"max_hops", max_hops},   {"length_unit", length_unit}, {"object_dim", object_dim},
-                      {"T", T},                  {"beta_start", beta_start}, {"beta_end", beta_end},
-                      {"ddim_steps", ddim_steps}, {"ddim_eta", ddim_eta},  {"noise_scale", noise_scale},
-                      {"lambda_p", lambda_p},    {"lambda_c", lambda_c},   {"contact_threshold", contact_threshold},
-                      {"lr", lr},                {"lr_step", lr_step},     {"lr_gamma", lr_gamma},
-                      {"epochs", epochs},        {"batch", batch},         {"timesteps_per_grasp", timesteps_per_grasp},
-                      {"clip", clip},            {"surface_points", surface_points}, {"seed", seed}};
+  nlohmann::json j = {{"model", "funco"}, {"name", name}};
+#define FUNCO_PUT(field, part) j[#field] = field;
+  FUNCO_CONFIG_FIELDS(FUNCO_PUT)
+#undef FUNCO_PUT
   return j.dump(2);
 }
 
@@ -86,21 +90,16 @@ FuncoConfig FuncoConfig::from_json(const std::string& text, const std::string& w
     if (!j.is_object()) fail_input(where, "model config must be a JSON object");
     if (j.contains("model") && j["model"] != "funco") fail_input(where, "not a FunCo model config (model != \"funco\")");
     c = preset(j.value("name", std::string("cpu")));
+    c.name = j.value("name", c.name);
     for (auto& [k, v] : j.items()) {
-      static const char* known[] = {"model", "name", "slots", "node_dim", "rel_dim", "units", "heads", "ffn_mult",
-                                    "pointnet", "mp_layers", "max_hops", "length_unit", "object_dim", "T", "beta_start", "beta_end",
-                                    "ddim_steps", "ddim_eta", "noise_scale", "lambda_p", "lambda_c",
-                                    "contact_threshold", "lr", "lr_step", "lr_gamma", "epochs", "batch",
-                                    "timesteps_per_grasp", "clip", "surface_points", "seed"};
-      if (std::find(std::begin(known), std::end(known), k) == std::end(known)) fail_input(where, "unknown config key '" + k + "'");
+      bool known = k == "model" || k == "name";
+#define FUNCO_KNOWN(field, part) known = known || k == #field;
+      FUNCO_CONFIG_FIELDS(FUNCO_KNOWN)
+#undef FUNCO_KNOWN
+      if (!known) fail_input(where, "unknown config key '" + k + "'");
     }
-#define FUNCO_GET(field) c.field = j.value(#field, c.field)
-    FUNCO_GET(name); FUNCO_GET(slots); FUNCO_GET(node_dim); FUNCO_GET(rel_dim); FUNCO_GET(units); FUNCO_GET(heads);
-    FUNCO_GET(ffn_mult); FUNCO_GET(pointnet); FUNCO_GET(mp_layers); FUNCO_GET(max_hops); FUNCO_GET(length_unit); FUNCO_GET(object_dim);
-    FUNCO_GET(T); FUNCO_GET(beta_start); FUNCO_GET(beta_end); FUNCO_GET(ddim_steps); FUNCO_GET(ddim_eta);
-    FUNCO_GET(noise_scale); FUNCO_GET(lambda_p); FUNCO_GET(lambda_c); FUNCO_GET(contact_threshold); FUNCO_GET(lr);
-    FUNCO_GET(lr_step); FUNCO_GET(lr_gamma); FUNCO_GET(epochs); FUNCO_GET(batch); FUNCO_GET(timesteps_per_grasp);
-    FUNCO_GET(clip); FUNCO_GET(surface_points); FUNCO_GET(seed);
+#define FUNCO_GET(field, part) c.field = j.value(#field, c.field);
+    FUNCO_CONFIG_FIELDS(FUNCO_GET)
 #undef FUNCO_GET
     c.validate();
   } catch (const InputError&) {

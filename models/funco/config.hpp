@@ -3,10 +3,26 @@
 // `cpu` (trains on two cores in about an hour), `tiny` (unit tests). Serialised as JSON inside checkpoints and
 // readable from configs/*.json.
 #include <cstdint>
+#include <initializer_list>
 #include <string>
 #include <vector>
 
 namespace funco::model {
+
+// What a field is about. A warm start keeps the weights, so it must match the architecture and the noise schedule
+// they were trained for; sampling, loss and training fields may change.
+enum class ConfigPart { architecture, schedule, sampling, loss, training };
+
+// Every field of FuncoConfig once, with its part: JSON reading and writing and config comparison iterate this list.
+#define FUNCO_CONFIG_FIELDS(X)                                                                                        \
+  X(slots, architecture) X(node_dim, architecture) X(rel_dim, architecture) X(units, architecture)                \
+  X(heads, architecture) X(ffn_mult, architecture) X(pointnet, architecture) X(mp_layers, architecture)           \
+  X(max_hops, architecture) X(length_unit, architecture) X(object_dim, architecture)                               \
+  X(T, schedule) X(beta_start, schedule) X(beta_end, schedule)                                                    \
+  X(ddim_steps, sampling) X(ddim_eta, sampling) X(noise_scale, sampling)                                          \
+  X(lambda_p, loss) X(lambda_c, loss) X(contact_threshold, loss) X(surface_points, loss)                          \
+  X(lr, training) X(lr_step, training) X(lr_gamma, training) X(epochs, training) X(batch, training)               \
+  X(timesteps_per_grasp, training) X(clip, training) X(seed, training)
 
 struct FuncoConfig {
   std::string name = "cpu";
@@ -44,6 +60,8 @@ struct FuncoConfig {
   uint64_t seed = 1;
 
   void validate() const;  // std::invalid_argument naming the field
+  // The fields of `parts` in which this config and `other` differ, in declaration order.
+  std::vector<std::string> differences(const FuncoConfig& other, std::initializer_list<ConfigPart> parts) const;
   std::string to_json() const;
   // Parses to_json() text (missing keys keep the defaults of the preset named by "name", else `cpu`);
   // InputError naming `where` on malformed or invalid configs.

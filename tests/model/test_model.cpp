@@ -41,6 +41,14 @@ TEST(ModelConfig, PresetsRoundTripAndBadFilesNameThemselves) {
     FuncoConfig d = FuncoConfig::from_json(c.to_json(), "x");
     EXPECT_EQ(d.to_json(), c.to_json());
   }
+  {  // differences() sorts fields by part: a warm start compares architecture + schedule only
+    using P = ConfigPart;
+    FuncoConfig a = cpu_config(), b = a;
+    b.lr = 5e-4f, b.lambda_p = 3.f, b.node_dim = 128, b.beta_end = 0.03f, b.noise_scale = 0.5f;
+    EXPECT_EQ(a.differences(b, {P::architecture, P::schedule}), (std::vector<std::string>{"node_dim", "beta_end"}));
+    EXPECT_EQ(a.differences(b, {P::sampling, P::loss, P::training}), (std::vector<std::string>{"noise_scale", "lambda_p", "lr"}));
+    EXPECT_TRUE(a.differences(a, {P::architecture, P::schedule, P::sampling, P::loss, P::training}).empty());
+  }
   fs::path dir = make_temp_dir("model_config");
   {
     std::ofstream(dir / "bad.json") << "{\"node_dim\": 7, \"heads\": 2}";

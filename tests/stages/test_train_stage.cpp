@@ -10,6 +10,7 @@
 #include "pipeline/core/error.hpp"
 #include "pipeline/core/paths.hpp"
 #include "stages/train.hpp"
+#include "tests/support/support.hpp"
 
 using namespace funco;
 
@@ -81,5 +82,5 @@ TEST(TrainStage, ResumeRefusesAnotherGraspFileAndInitWarmStarts) {
 
   TrainOptions bad = o;
   bad.out = dir / "run_d", bad.init = dir / "run_a" / "last.ckpt", bad.config = "cpu";
-  EXPECT_THROW(run_train_stage(dir / "cache", {}, bad), InputError);
+  funco::test::expect_input_error([&] { run_train_stage(dir / "cache", {}, bad); }, {"last.ckpt", "another architecture", "node_dim"});
 }
