@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <map>
 #include <memory>
@@ -340,6 +341,11 @@ TrainResult run_train_stage(const fs::path& cache_root, const fs::path& data_dir
                            {"grasps_hash", grasps_hash}, {"references", K}};
     if (!init_meta.is_null()) meta["init"] = init_meta;
     model::save_funco_checkpoint(ckpt, *net, *vq, &adam, meta);  // atomic
+    if (opt.keep_epochs) {
+      char name[32];
+      std::snprintf(name, sizeof name, "epoch_%03d.ckpt", int(epoch + 1));
+      model::save_funco_checkpoint(opt.out / name, *net, *vq, nullptr, meta);
+    }
     write_file_atomic(opt.out / "loss.csv", csv_text(res.history));
     write_png((opt.out / "loss.png").string(), loss_plot(res.history));
     if (std::getenv("FUNCO_PROFILE")) {  // per-op wall time of this epoch, largest first

@@ -29,6 +29,7 @@ struct TrainOptions {
   std::filesystem::path init;
   int64_t max_val_rows = 320;       // validation rows (grasp × timestep), fixed noise
   int64_t steps_per_epoch = 0;      // 0: ceil(train grasps / batch)
+  bool keep_epochs = false;         // also write DIR/epoch_NNN.ckpt (weights only) after each epoch, for --average
   int jobs = 0;
 };
 

@@ -43,4 +43,33 @@ LoadedFunco load_funco_checkpoint(const std::filesystem::path& path) {
   return out;
 }
 
+LoadedFunco average_funco_checkpoints(const std::vector<std::filesystem::path>& paths) {
+  if (paths.empty()) fail_input("--average", "no checkpoints given");
+  LoadedFunco out = load_funco_checkpoint(paths.front());
+  auto sum = out.model->named_parameters();
+  std::vector<std::vector<double>> acc(sum.size());
+  for (size_t i = 0; i < sum.size(); ++i) acc[i].assign(sum[i].second.value().data(), sum[i].second.value().data() + sum[i].second.value().numel());
+  const auto vq0 = out.vqvae->named_parameters();
+  nlohmann::json sources = nlohmann::json::array({paths.front().string()});
+  for (size_t k = 1; k < paths.size(); ++k) {
+    LoadedFunco l = load_funco_checkpoint(paths[k]);
+    auto diff = out.config.differences(l.config, {ConfigPart::architecture, ConfigPart::schedule});
+    if (!diff.empty()) fail_input(paths[k].string(), "has another architecture than " + paths.front().string() + " (" + diff.front() + ")");
+    const auto vq = l.vqvae->named_parameters();
+    for (size_t i = 0; i < vq.size(); ++i)
+      if (vq.size() != vq0.size() || vq[i].second.value().to_vector() != vq0[i].second.value().to_vector())
+        fail_input(paths[k].string(), "embeds another VQ-VAE than " + paths.front().string());
+    auto p = l.model->named_parameters();
+    for (size_t i = 0; i < p.size(); ++i)
+      for (size_t e = 0; e < acc[i].size(); ++e) acc[i][e] += p[i].second.value().data()[e];
+    sources.push_back(paths[k].string());
+  }
+  for (size_t i = 0; i < sum.size(); ++i) {
+    float* w = sum[i].second.mutable_value().data();
+    for (size_t e = 0; e < acc[i].size(); ++e) w[e] = float(acc[i][e] / double(paths.size()));
+  }
+  out.meta = {{"averaged", sources}, {"first_meta", out.meta}};
+  return out;
+}
+
 }  // namespace funco::model

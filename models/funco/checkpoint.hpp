@@ -5,6 +5,7 @@
 // "vqvae.*", "optim.*" and the config text {"funco": …, "vqvae": …, "meta": …}.
 #include <filesystem>
 #include <memory>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -26,5 +27,11 @@ struct LoadedFunco {
 };
 // InputError / CorruptCache naming the file on any problem (missing, truncated, not a FunCo checkpoint, shapes).
 LoadedFunco load_funco_checkpoint(const std::filesystem::path& path);
+
+// The element-wise mean of the weights of checkpoints of one run (e.g. its last few epochs): one model whose
+// success varies less from epoch to epoch than any single one. They must share the architecture, the noise
+// schedule and the embedded VQ-VAE (InputError naming the file otherwise); config and VQ-VAE are the first's, the
+// meta records the sources under "averaged".
+LoadedFunco average_funco_checkpoints(const std::vector<std::filesystem::path>& paths);
 
 }  // namespace funco::model

@@ -26,18 +26,26 @@ Registrar train_cmd("train", "train the FunCo model: --config cpu|paper|tiny|FIL
   sub.add_option("--vqvae", vqvae, "frozen VQ-VAE checkpoint (default: an untrained, seeded encoder)");
   sub.add_option("--init", init, "warm start a new --out from this checkpoint's weights (same architecture; fresh optimiser "
                                  "and epochs; lr and loss weights from --config/--lr), e.g. models/checkpoints/funco_cpu.ckpt on a larger grasp set");
+  static bool keep_epochs = false;
+  sub.add_flag("--keep-epochs", keep_epochs, "also write DIR/epoch_NNN.ckpt (weights only) after each epoch, e.g. for --average");
   static std::string export_to;
   sub.add_option("--export", export_to, "instead of training: write --out DIR's last.ckpt without optimiser state to FILE");
+  static std::vector<std::string> average;
+  sub.add_option("--average", average, "with --export: write the mean weights of these checkpoints (one run's epochs) instead")
+      ->delimiter(',');
   sub.callback([&g] {
+    if (!average.empty() && export_to.empty()) throw InputError("--average: give the output file with --export FILE");
     if (!export_to.empty()) {
-      if (out.empty()) throw InputError("--export: give the run directory with --out DIR");
-      auto ck = model::load_funco_checkpoint(std::filesystem::path(out) / "last.ckpt");
+      if (out.empty() && average.empty()) throw InputError("--export: give the run directory with --out DIR");
+      auto ck = average.empty() ? model::load_funco_checkpoint(std::filesystem::path(out) / "last.ckpt")
+                                : model::average_funco_checkpoints({average.begin(), average.end()});
       model::save_funco_checkpoint(export_to, *ck.model, *ck.vqvae, nullptr, ck.meta);
       emit(g, {{"exported", export_to}, {"bytes", std::filesystem::file_size(export_to)}}, "wrote " + export_to + "\n");
       return;
     }
     if (grasps.empty() || out.empty()) throw InputError("train: give --grasps FILE and --out DIR");
     o.config = config, o.grasps = grasps, o.out = out, o.vqvae = vqvae, o.init = init, o.jobs = g.jobs, o.steps_per_epoch = steps;
+    o.keep_epochs = keep_epochs;
     if (epochs >= 0) o.epochs = epochs;
     if (lr > 0) o.lr = lr;
     if (batch > 0) o.batch = batch;

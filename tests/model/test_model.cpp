@@ -242,3 +242,34 @@ TEST(ModelCheckpoint, RoundTripAndTruncation) {
   nn::save_checkpoint(dir / "other.ckpt", nn::Checkpoint{"{}", {}});
   funco::test::expect_input_error([&] { load_funco_checkpoint(dir / "other.ckpt"); }, {"other.ckpt", "not a FunCo"});
 }
+
+TEST(ModelCheckpoint, AverageIsTheElementwiseMean) {
+  FuncoConfig cfg = tiny_config();
+  FuncoModel a(cfg), b(cfg);
+  auto pa = a.named_parameters(), pb = b.named_parameters();
+  for (size_t i = 0; i < pb.size(); ++i) {  // b = 3·a + 1, so the mean is 2·a + 0.5
+    const float* s = pa[i].second.value().data();
+    float* d = pb[i].second.mutable_value().data();
+    for (int64_t e = 0; e < pa[i].second.value().numel(); ++e) d[e] = 3 * s[e] + 1;
+  }
+  nn::VqVaeConfig vc;
+  vc.seed = 4;
+  nn::VqVae vq(vc), other_vq(nn::VqVaeConfig{});
+  fs::path dir = make_temp_dir("model_avg");
+  save_funco_checkpoint(dir / "a.ckpt", a, vq);
+  save_funco_checkpoint(dir / "b.ckpt", b, vq);
+  LoadedFunco m = average_funco_checkpoints({dir / "a.ckpt", dir / "b.ckpt"});
+  auto pm = m.model->named_parameters();
+  ASSERT_EQ(pm.size(), pa.size());
+  for (size_t i = 0; i < pm.size(); ++i)
+    for (int64_t e = 0; e < pa[i].second.value().numel(); ++e)
+      ASSERT_NEAR(pm[i].second.value().data()[e], 2 * pa[i].second.value().data()[e] + 0.5f, 1e-6f) << pm[i].first;
+  EXPECT_EQ(m.meta.at("averaged").size(), 2u);
+
+  FuncoConfig wide = cfg;
+  wide.node_dim = 32;
+  save_funco_checkpoint(dir / "wide.ckpt", FuncoModel(wide), vq);
+  save_funco_checkpoint(dir / "other_vq.ckpt", b, other_vq);
+  funco::test::expect_input_error([&] { average_funco_checkpoints({dir / "a.ckpt", dir / "wide.ckpt"}); }, {"wide.ckpt", "node_dim"});
+  funco::test::expect_input_error([&] { average_funco_checkpoints({dir / "a.ckpt", dir / "other_vq.ckpt"}); }, {"other_vq.ckpt", "VQ-VAE"});
+}

@@ -1,5 +1,6 @@
 // The train stage without the data folder: the tiny config on parametric-hand grasps around the analytic demo
-// objects; resuming refuses another grasp file, and --init warm-starts a new run from a checkpoint's weights.
+// objects; resuming refuses another grasp file, --init warm-starts a new run from a checkpoint's weights, and
+// --keep-epochs keeps each epoch's weights.
 #include <gtest/gtest.h>
 
 #include <random>
@@ -50,8 +51,10 @@ TEST(TrainStage, ResumeRefusesAnotherGraspFileAndInitWarmStarts) {
   write_parametric_grasps(dir / "b.csv", 8, 2);
   TrainOptions o;
   o.config = "tiny", o.grasps = dir / "a.csv", o.out = dir / "run_a", o.epochs = 1, o.steps_per_epoch = 40, o.jobs = 1;
+  o.keep_epochs = true;
   TrainResult a = run_train_stage(dir / "cache", {}, o);  // 40 steps: far from the (seeded) initial weights
-  o.steps_per_epoch = 2;
+  EXPECT_EQ(weight_distance(dir / "run_a" / "last.ckpt", dir / "run_a" / "epoch_001.ckpt"), 0.0);  // --keep-epochs
+  o.steps_per_epoch = 2, o.keep_epochs = false;
   ASSERT_EQ(a.history.size(), 1u);
   EXPECT_EQ(a.train_grasps, 6);
   EXPECT_TRUE(std::isfinite(a.history[0].loss));
