@@ -56,9 +56,9 @@ LoadedFunco average_funco_checkpoints(const std::vector<std::filesystem::path>& 
     auto diff = out.config.differences(l.config, {ConfigPart::architecture, ConfigPart::schedule});
     if (!diff.empty()) fail_input(paths[k].string(), "has another architecture than " + paths.front().string() + " (" + diff.front() + ")");
     const auto vq = l.vqvae->named_parameters();
-    for (size_t i = 0; i < vq.size(); ++i)
-      if (vq.size() != vq0.size() || vq[i].second.value().to_vector() != vq0[i].second.value().to_vector())
-        fail_input(paths[k].string(), "embeds another VQ-VAE than " + paths.front().string());
+    bool same_vq = vq.size() == vq0.size();
+    for (size_t i = 0; same_vq && i < vq.size(); ++i) same_vq = vq[i].second.value().to_vector() == vq0[i].second.value().to_vector();
+    if (!same_vq) fail_input(paths[k].string(), "embeds another VQ-VAE than " + paths.front().string());
     auto p = l.model->named_parameters();
     for (size_t i = 0; i < p.size(); ++i)
       for (size_t e = 0; e < acc[i].size(); ++e) acc[i][e] += p[i].second.value().data()[e];
