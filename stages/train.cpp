@@ -172,7 +172,7 @@ TrainResult run_train_stage(const fs::path& cache_root, const fs::path& data_dir
     want.object_dim = l->config.object_dim;  // set from the checkpoint's own VQ-VAE below
     want.epochs = l->config.epochs;          // a resume may run longer
     using P = model::ConfigPart;
-    auto diff = weights_only ? l->config.differences(want, {P::architecture, P::schedule})
+    auto diff = weights_only ? l->config.weight_differences(want)
                              : l->config.differences(want, {P::architecture, P::schedule, P::sampling, P::loss, P::training});
     if (!weights_only && l->config.name != cfg.name) diff.insert(diff.begin(), "name");
     if (!diff.empty()) {

@@ -46,14 +46,14 @@ LoadedFunco load_funco_checkpoint(const std::filesystem::path& path) {
 LoadedFunco average_funco_checkpoints(const std::vector<std::filesystem::path>& paths) {
   if (paths.empty()) fail_input("--average", "no checkpoints given");
   LoadedFunco out = load_funco_checkpoint(paths.front());
-  auto sum = out.model->named_parameters();
-  std::vector<std::vector<double>> acc(sum.size());
-  for (size_t i = 0; i < sum.size(); ++i) acc[i].assign(sum[i].second.value().data(), sum[i].second.value().data() + sum[i].second.value().numel());
+  auto mean = out.model->named_parameters();  // the first's weights, overwritten with the mean at the end
+  std::vector<std::vector<double>> acc(mean.size());
+  for (size_t i = 0; i < mean.size(); ++i) acc[i].assign(mean[i].second.value().data(), mean[i].second.value().data() + mean[i].second.value().numel());
   const auto vq0 = out.vqvae->named_parameters();
   nlohmann::json sources = nlohmann::json::array({paths.front().string()});
   for (size_t k = 1; k < paths.size(); ++k) {
     LoadedFunco l = load_funco_checkpoint(paths[k]);
-    auto diff = out.config.differences(l.config, {ConfigPart::architecture, ConfigPart::schedule});
+    auto diff = out.config.weight_differences(l.config);
     if (!diff.empty()) fail_input(paths[k].string(), "has another architecture than " + paths.front().string() + " (" + diff.front() + ")");
     const auto vq = l.vqvae->named_parameters();
     bool same_vq = vq.size() == vq0.size();
@@ -64,8 +64,8 @@ LoadedFunco average_funco_checkpoints(const std::vector<std::filesystem::path>& 
       for (size_t e = 0; e < acc[i].size(); ++e) acc[i][e] += p[i].second.value().data()[e];
     sources.push_back(paths[k].string());
   }
-  for (size_t i = 0; i < sum.size(); ++i) {
-    float* w = sum[i].second.mutable_value().data();
+  for (size_t i = 0; i < mean.size(); ++i) {
+    float* w = mean[i].second.mutable_value().data();
     for (size_t e = 0; e < acc[i].size(); ++e) w[e] = float(acc[i][e] / double(paths.size()));
   }
   out.meta = {{"averaged", sources}, {"first_meta", out.meta}};

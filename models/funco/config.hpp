@@ -62,6 +62,11 @@ struct FuncoConfig {
   void validate() const;  // std::invalid_argument naming the field
   // The fields of `parts` in which this config and `other` differ, in declaration order.
   std::vector<std::string> differences(const FuncoConfig& other, std::initializer_list<ConfigPart> parts) const;
+  // The fields that decide what the weights mean (architecture and noise schedule): a warm start and a weight
+  // average need none of them to differ.
+  std::vector<std::string> weight_differences(const FuncoConfig& other) const {
+    return differences(other, {ConfigPart::architecture, ConfigPart::schedule});
+  }
   std::string to_json() const;
   // Parses to_json() text (missing keys keep the defaults of the preset named by "name", else `cpu`);
   // InputError naming `where` on malformed or invalid configs.

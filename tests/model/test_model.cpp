@@ -41,11 +41,12 @@ TEST(ModelConfig, PresetsRoundTripAndBadFilesNameThemselves) {
     FuncoConfig d = FuncoConfig::from_json(c.to_json(), "x");
     EXPECT_EQ(d.to_json(), c.to_json());
   }
-  {  // differences() sorts fields by part: a warm start compares architecture + schedule only
+  {  // differences() keeps the fields of the given parts, in declaration order; weights need architecture + schedule
     using P = ConfigPart;
     FuncoConfig a = cpu_config(), b = a;
     b.lr = 5e-4f, b.lambda_p = 3.f, b.node_dim = 128, b.beta_end = 0.03f, b.noise_scale = 0.5f;
     EXPECT_EQ(a.differences(b, {P::architecture, P::schedule}), (std::vector<std::string>{"node_dim", "beta_end"}));
+    EXPECT_EQ(a.weight_differences(b), a.differences(b, {P::architecture, P::schedule}));
     EXPECT_EQ(a.differences(b, {P::sampling, P::loss, P::training}), (std::vector<std::string>{"noise_scale", "lambda_p", "lr"}));
     EXPECT_TRUE(a.differences(a, {P::architecture, P::schedule, P::sampling, P::loss, P::training}).empty());
   }
