@@ -106,18 +106,20 @@ baseline: build objects
 	$(RUN) report --results $(BASELINE_DIR)/synth_train.eval.json $(BASELINE_DIR)/synth_heldout.eval.json --out $(BASELINE_DIR)/report --title "Synthesiser baseline (before filtering)"
 
 # The checkpoint on every annotated hand x held-out object (issue #7), EVAL_N grasps per pair, simulated and
-# reported next to the synthesiser's held-out row when `make baseline` has run; the row funco-cpu+refine adds the
-# synthesiser's refinement to each generated grasp (not the paper's method).
+# reported next to the synthesiser's held-out row when `make baseline` has run. Rows: funco (the paper's method),
+# funco_clear (each grasp moved just out of the object, generate --clear) and funco_refine (the synthesiser's whole
+# refinement, --refine); neither addition is the paper's method.
 EVAL_N   ?= 100
 EVAL_DIR ?= out/model_eval
 CKPT     ?= models/checkpoints/funco_cpu.ckpt
+EVAL_ROWS ?= funco funco_clear funco_refine
+funco_clear_FLAGS  := --clear
+funco_refine_FLAGS := --refine
 model-eval: build objects
 	@mkdir -p $(EVAL_DIR)
-	$(RUN) generate --hands all --split validate --n $(EVAL_N) --ckpt $(CKPT) --method funco-cpu --out $(EVAL_DIR)/funco.csv
-	$(RUN) generate --hands all --split validate --n $(EVAL_N) --ckpt $(CKPT) --method funco-cpu --refine --out $(EVAL_DIR)/funco_refine.csv
-	$(RUN) eval --grasps $(EVAL_DIR)/funco.csv --out $(EVAL_DIR)/funco.eval.json
-	$(RUN) eval --grasps $(EVAL_DIR)/funco_refine.csv --out $(EVAL_DIR)/funco_refine.eval.json
-	$(RUN) report --results $(EVAL_DIR)/funco.eval.json $(EVAL_DIR)/funco_refine.eval.json $(wildcard $(BASELINE_DIR)/synth_heldout.eval.json) --out $(EVAL_DIR)/report --renders 6 --title "FunCo (cpu checkpoint) on the held-out objects"
+	$(foreach r,$(EVAL_ROWS),$(RUN) generate --hands all --split validate --n $(EVAL_N) --ckpt $(CKPT) --method funco-cpu $($(r)_FLAGS) --out $(EVAL_DIR)/$(r).csv && \
+	  $(RUN) eval --grasps $(EVAL_DIR)/$(r).csv --out $(EVAL_DIR)/$(r).eval.json && ) true
+	$(RUN) report --results $(foreach r,$(EVAL_ROWS),$(EVAL_DIR)/$(r).eval.json) $(wildcard $(BASELINE_DIR)/synth_heldout.eval.json) --out $(EVAL_DIR)/report --renders 6 --title "FunCo (cpu checkpoint) on the held-out objects"
 
 # make report RESULTS="a.eval.json b.eval.json" [REPORT=out/report]
 RESULTS ?=

@@ -353,12 +353,15 @@ GraspSimulator::~GraspSimulator() = default;
 
 int GraspSimulator::sample_count() const { return impl_->total_samples; }
 
-double GraspSimulator::penetration(const Pose& T_w, const Eigen::VectorXd& q) const {
+double GraspSimulator::penetration(const Pose& T_w, const Eigen::VectorXd& q, int* deepest_link) const {
   FkWorkspace ws(model_);
   forward_kinematics(model_, T_w, q, ws);
   double deepest = 0;
+  int link = -1;
   for (size_t li = 0; li < model_.links.size(); ++li)
-    for (auto& p : impl_->link_samples[li]) deepest = std::max(deepest, -shape_->sdf(ws.link[li] * p));
+    for (auto& p : impl_->link_samples[li])
+      if (double d = -shape_->sdf(ws.link[li] * p); d > deepest) deepest = d, link = int(li);
+  if (deepest_link) *deepest_link = link;
   return deepest;
 }
 
@@ -384,7 +387,9 @@ SimResult GraspSimulator::simulate(const Pose& T_w, const Eigen::VectorXd& q) co
   if (!q.allFinite() || !finite(T_w)) return done("nan input");
   Eigen::VectorXd outer, inner;
   closing_targets(model_, fh_, q, opt_.open_fraction, opt_.squeeze_fraction, outer, inner);
-  res.start_penetration = penetration(T_w, outer);
+  int deepest_link = -1;
+  res.start_penetration = penetration(T_w, outer, &deepest_link);
+  if (deepest_link >= 0) res.start_penetration_link = model_.links[size_t(deepest_link)].name;
   if (res.start_penetration > opt_.start_penetration) return done("penetration at start");
 
   const Impl& I = *impl_;

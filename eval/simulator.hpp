@@ -75,6 +75,7 @@ struct SimResult {
   Eigen::Vector3d final_position = Eigen::Vector3d::Constant(NAN);  // object origin, object (= Ground) frame
   Eigen::Matrix3d final_rotation = Eigen::Matrix3d::Constant(NAN);
   double start_penetration = 0;        // deepest hand sample inside the object at the outer state (m)
+  std::string start_penetration_link;  // the link of that sample (empty when none is inside)
   int contacts_after_closing = 0;      // penetrating sample points
   int links_in_contact = 0;            // links with at least one penetrating sample after closing
   int contacts_final = 0;
@@ -103,7 +104,8 @@ class GraspSimulator {
   SimResult simulate(const Pose& T_w, const Eigen::VectorXd& q) const;
 
   // Deepest penetration (>= 0) of the hand samples into the object for this FK state.
-  double penetration(const Pose& T_w, const Eigen::VectorXd& q) const;
+  // deepest_link (optional): the link holding that sample, −1 when no sample is inside.
+  double penetration(const Pose& T_w, const Eigen::VectorXd& q, int* deepest_link = nullptr) const;
   // Largest sdf-depth (negative: clearance) of the samples of the given links only.
   double signed_penetration(const Pose& T_w, const Eigen::VectorXd& q, const std::vector<int>& links) const;
   const HandModel& model() const { return model_; }

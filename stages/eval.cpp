@@ -29,7 +29,8 @@ nlohmann::json result_json(const grasps::GraspRecord& g, const eval::SimResult& 
           {"success", r.success}, {"failure", r.failure}, {"displacement_m", num(r.displacement)}, {"ballistic_from_s", num(r.ballistic_from)},
           {"closing_displacement_m", num(r.closing_displacement)},
           {"final_position_m", {num(p.x()), num(p.y()), num(p.z())}},
-          {"start_penetration_m", r.start_penetration}, {"links_in_contact", r.links_in_contact},
+          {"start_penetration_m", r.start_penetration},
+          {"start_penetration_link", r.start_penetration_link}, {"links_in_contact", r.links_in_contact},
           {"contacts_final", r.contacts_final}, {"cpu_s", r.cpu_seconds}};
 }
 

@@ -86,7 +86,7 @@ struct GenerateSession::Impl {
     std::unique_ptr<model::Generator> gen;
   };
   struct Object {
-    std::optional<object::ObjectModel> model;  // with --object (its SDF serves --refine)
+    std::optional<object::ObjectModel> model;  // with --object (its SDF serves --refine / --clear)
     nn::Tensor cloud;
     double scale = 0;
   };
@@ -148,7 +148,8 @@ GenerateResult GenerateSession::run(const GenerateOptions& opt) {
   Impl::Object from_cloud;
   const Impl::Object& obj = opt.object.empty() ? (from_cloud = impl_->cloud_object(opt.cloud)) : impl_->object(opt.object);
   const std::string name = !opt.name.empty() ? opt.name : !opt.object.empty() ? opt.object : "cloud+" + opt.cloud.stem().string();
-  hand.gen->set_noise_scale(opt.noise_scale);
+  if (opt.sampling.steps > impl_->ck.model->config().T) fail_input("--ddim-steps", "exceeds the checkpoint's T");
+  hand.gen->set_sampling(opt.sampling);
   model::Generated g = hand.gen->generate(obj.cloud, obj.scale, name, opt.n, opt.seed);
   GenerateResult r;
   r.grasps = std::move(g.records);
@@ -156,22 +157,35 @@ GenerateResult GenerateSession::run(const GenerateOptions& opt) {
   r.timing = g.timing;
   r.cloud_points = obj.cloud.size(0);
   r.object_scale = obj.scale;
-  if (opt.refine) {
-    // Not the paper's method: the synthesiser's LM refinement (contact, force closure, penetration, self,
-    // limits) started from each generated grasp. Needs the object's SDF.
-    if (!obj.model) fail_input("--refine", "needs --object (the object's SDF), not --cloud");
-    synth::SynthOptions so;
-    so.jobs = impl_->jobs;
-    const synth::GraspSynthesizer syn(hand.loaded.model, hand.loaded.functional, *obj.model, so);
+  if (opt.refinement != GenerateOptions::Refinement::none) {
+    if (!obj.model) fail_input(refinement_suffix(opt.refinement).replace(0, 1, "--"), "needs --object (the object's SDF), not --cloud");
     auto t0 = std::chrono::steady_clock::now();
-    for (auto& rec : r.grasps) {
-      rec = syn.refine(rec);
-      rec.method += "+refine";
-    }
+    refine_grasps(hand.loaded, *obj.model, opt.refinement, r.grasps, impl_->jobs);
     r.timing.ik += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   }
   if (!opt.out.empty()) write_hand_grasps(opt.out, r.grasps, impl_->data_dir);
   return r;
+}
+
+std::string refinement_suffix(GenerateOptions::Refinement r) {
+  switch (r) {
+    case GenerateOptions::Refinement::clear: return "+clear";
+    case GenerateOptions::Refinement::full: return "+refine";
+    default: return "";
+  }
+}
+
+void refine_grasps(const LoadedHand& hand, const object::ObjectModel& object, GenerateOptions::Refinement r,
+                   std::vector<grasps::GraspRecord>& records, int jobs) {
+  if (r == GenerateOptions::Refinement::none) return;
+  synth::SynthOptions so;
+  so.jobs = jobs;
+  if (r == GenerateOptions::Refinement::clear) so.weights.contact = so.weights.force_closure = 0;
+  const synth::GraspSynthesizer syn(hand.model, hand.functional, object, so);
+  for (auto& rec : records) {
+    rec = syn.refine(rec);
+    rec.method += refinement_suffix(r);
+  }
 }
 
 GenerateResult run_generate_stage(const fs::path& cache_root, const fs::path& data_dir, const GenerateOptions& opt) {

@@ -9,7 +9,9 @@
 #include <nlohmann/json.hpp>
 
 #include "datasets/grasps/record.hpp"
+#include "datasets/hand/hand_registry.hpp"
 #include "models/funco/generator.hpp"
+#include "models/object/object_model.hpp"
 #include "models/nn/tensor.hpp"
 
 namespace funco {
@@ -24,10 +26,20 @@ struct GenerateOptions {
   std::filesystem::path out;   // grasp file (.csv, .jsonl, .fgs); empty = do not write
   uint64_t seed = 1;
   int jobs = 0;
-  float noise_scale = -1.f;    // DDIM injected-noise scale; < 0: the checkpoint config's (the paper's 0.2)
-  bool refine = false;         // then the synthesiser's LM refinement on each grasp (method "funco+refine"; its
-                               // time counts as IK); not part of the paper's method
+  model::SamplingOverrides sampling;  // DDIM steps / η / noise scale; negative: the checkpoint config's
+  // After the IK, neither part of the paper's method (their time counts as IK; the records' method gets the suffix):
+  // full = the synthesiser's LM refinement (contact, force closure, penetration, self, limits; "+refine");
+  // clear = the same LM on the penetration, self and limit terms only, i.e. the hand moved just out of the
+  // object with no pull toward contacts ("+clear").
+  enum class Refinement { none, clear, full } refinement = Refinement::none;
 };
+
+// "" / "+clear" / "+refine": what a refinement appends to the records' method.
+std::string refinement_suffix(GenerateOptions::Refinement r);
+
+// Applies the refinement to each record (its method gets the suffix); `jobs` threads.
+void refine_grasps(const LoadedHand& hand, const object::ObjectModel& object, GenerateOptions::Refinement r,
+                   std::vector<grasps::GraspRecord>& records, int jobs);
 
 struct GenerateResult {
   std::vector<grasps::GraspRecord> grasps;

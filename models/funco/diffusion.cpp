@@ -169,19 +169,23 @@ std::vector<int64_t> ddim_timesteps(int64_t T, int64_t steps) {
   return ts;
 }
 
-Tensor ddim_sample(const FuncoModel& model, const Schedule& sched, const Conditioning& cond, Rng& rng, float noise_scale) {
+Tensor ddim_sample(const FuncoModel& model, const Schedule& sched, const Conditioning& cond, Rng& rng,
+                   const SamplingOverrides& sampling) {
   NoGradGuard ng;
   const FuncoConfig& cfg = model.config();
-  const double injected = noise_scale >= 0 ? noise_scale : cfg.noise_scale;
+  const double injected = sampling.noise_scale >= 0 ? sampling.noise_scale : cfg.noise_scale;
+  const double eta = sampling.eta >= 0 ? sampling.eta : cfg.ddim_eta;
+  const int64_t steps = sampling.steps > 0 ? sampling.steps : cfg.ddim_steps;
+  if (steps > sched.T()) throw std::invalid_argument("ddim_sample: more DDIM steps than diffusion timesteps");
   const int64_t B = cond.rows(), S = kSlots, n = B * S * 6;
   Tensor x({B, S, 6});
   auto valid = [&](int64_t i) { return cond.valid.data()[i / 6]; };
   for (int64_t i = 0; i < n; ++i) x.data()[i] = rng.normal() * valid(i);
-  std::vector<int64_t> ts = ddim_timesteps(sched.T(), cfg.ddim_steps);
+  std::vector<int64_t> ts = ddim_timesteps(sched.T(), steps);
   for (size_t k = 0; k < ts.size(); ++k) {
     const double ab = sched.alpha_bar[size_t(ts[k])], ab_prev = k + 1 < ts.size() ? sched.alpha_bar[size_t(ts[k + 1])] : 1.0;
     Tensor eps = model.denoise(Var(x), std::vector<int64_t>(size_t(B), ts[k]), cond).value().contiguous();
-    const double sigma = cfg.ddim_eta * std::sqrt((1 - ab_prev) / (1 - ab)) * std::sqrt(1 - ab / ab_prev);
+    const double sigma = eta * std::sqrt((1 - ab_prev) / (1 - ab)) * std::sqrt(1 - ab / ab_prev);
     const double dir = std::sqrt(std::max(1 - ab_prev - sigma * sigma, 0.0));
     Tensor next = Tensor::empty({B, S, 6});
     for (int64_t i = 0; i < n; ++i) {

@@ -52,10 +52,17 @@ Tensor contact_parts(const FuncoModel& model, const std::vector<const HandInput*
 // Descending DDIM timesteps: (i + 1)·T/steps − 1 for i = steps−1 … 0 (starts at T − 1).
 std::vector<int64_t> ddim_timesteps(int64_t T, int64_t steps);
 
+// The sampler's settings for one call; a negative field takes the model config's (the paper's 20 steps, η = 1,
+// injected noise ×0.2).
+struct SamplingOverrides {
+  int64_t steps = -1;
+  float eta = -1.f;
+  float noise_scale = -1.f;
+};
+
 // Stochastic DDIM from x_T ~ N(0, I) on valid channels; returns x0 [B, S, 6]. σ_t = η·sqrt((1−ᾱ')/(1−ᾱ))·
 // sqrt(1−ᾱ/ᾱ'); x' = sqrt(ᾱ')·x̂0 + sqrt(1−ᾱ'−σ²)·ε̂ + noise_scale·σ·z.
-// noise_scale < 0: the config's (the paper's 0.2).
 Tensor ddim_sample(const FuncoModel& model, const Schedule& sched, const Conditioning& cond, nn::Rng& rng,
-                   float noise_scale = -1.f);
+                   const SamplingOverrides& sampling = {});
 
 }  // namespace funco::model

@@ -41,7 +41,7 @@ Generated Generator::generate(const Tensor& cloud, double object_scale, const st
   }
   out.timing.encode = since(t0);
   t0 = std::chrono::steady_clock::now();
-  Tensor x = ddim_sample(model_, sched_, cond, rng, noise_scale_).contiguous();
+  Tensor x = ddim_sample(model_, sched_, cond, rng, sampling_).contiguous();
   out.timing.diffusion = since(t0);
   t0 = std::chrono::steady_clock::now();
   for (int64_t i = 0; i < n; ++i) {

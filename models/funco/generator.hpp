@@ -38,9 +38,9 @@ class Generator {
   Generated generate(const Tensor& cloud, double object_scale, const std::string& object_name, int64_t n, uint64_t seed);
   // Off: every linear op through the plain GEMM (the baseline `funco bench generate` measures against).
   void set_packed_weights(bool on) { packed_on_ = on; }
-  // Scale of the noise injected at each DDIM step (< 0: the config's, the paper's 0.2). A sampling temperature:
-  // below 1 the samples are less diverse (docs/model.md measures 0.2 against 1.0).
-  void set_noise_scale(float s) { noise_scale_ = s; }
+  // DDIM steps, η and injected-noise scale instead of the config's (negative fields keep it). The noise scale is
+  // a sampling temperature: below 1 the samples are less diverse (docs/model.md measures the settings).
+  void set_sampling(const SamplingOverrides& s) { sampling_ = s; }
 
  private:
   const FuncoModel& model_;
@@ -51,7 +51,7 @@ class Generator {
   PartRealiser realiser_;
   nn::PackedWeights packed_;  // the model's weights, packed on first use (they must not change meanwhile)
   bool packed_on_ = true;
-  float noise_scale_ = -1.f;
+  SamplingOverrides sampling_;
 };
 
 }  // namespace funco::model

@@ -23,7 +23,7 @@ Registrar train_cmd("train", "train the FunCo model: --config cpu|paper|tiny|FIL
   sub.add_option("--lr", lr, "override the config's learning rate");
   sub.add_option("--batch", batch, "override the config's batch (grasps per step)");
   sub.add_option("--steps-per-epoch", steps, "steps per epoch (default: train grasps / batch)");
-  sub.add_option("--vqvae", vqvae, "frozen VQ-VAE checkpoint (default: an untrained, seeded encoder)");
+  sub.add_option("--vqvae", vqvae, "frozen VQ-VAE checkpoint (default: the committed models/checkpoints/vqvae.ckpt, else an untrained, seeded encoder)");
   sub.add_option("--init", init, "warm start a new --out from this checkpoint's weights (same architecture; fresh optimiser "
                                  "and epochs; lr and loss weights from --config/--lr), e.g. models/checkpoints/funco_cpu.ckpt on a larger grasp set");
   static bool keep_epochs = false;

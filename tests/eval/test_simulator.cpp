@@ -238,6 +238,14 @@ TEST_F(CubeGrasp, PenetrationAtStartAndCpuBudget) {
   auto r = sim.simulate(deep, g.q);
   EXPECT_EQ(r.failure, "penetration at start");
   EXPECT_GT(r.start_penetration, 0.015);
+  // The deepest link, checked against the per-link computation at the outer state.
+  Eigen::VectorXd outer, inner;
+  closing_targets(hand.model, hand.functional, g.q, sim.options().open_fraction, sim.options().squeeze_fraction, outer, inner);
+  int li = -1;
+  for (size_t i = 0; i < hand.model.links.size(); ++i)
+    if (hand.model.links[i].name == r.start_penetration_link) li = int(i);
+  ASSERT_GE(li, 0) << "no link named '" << r.start_penetration_link << "'";
+  EXPECT_NEAR(sim.signed_penetration(deep, outer, {li}), r.start_penetration, 1e-12);
   SimOptions opt;
   opt.cpu_budget = 1e-3;
   GraspSimulator quick(hand.model, hand.functional, cube, opt);

@@ -8,6 +8,11 @@
 #include "models/funco/config.hpp"
 #include "models/funco/model.hpp"
 #include "models/funco/object_input.hpp"
+#include "datasets/hand/hand_registry.hpp"
+#include "datasets/synth/demo_object.hpp"
+#include "datasets/synth/synthesizer.hpp"
+#include "eval/contact_shape.hpp"
+#include "eval/simulator.hpp"
 #include "pipeline/core/error.hpp"
 #include "pipeline/core/paths.hpp"
 #include "stages/generate.hpp"
@@ -53,9 +58,29 @@ TEST(GenerateStage, ASessionMatchesOneOffRunsAndReusesItsLoads) {
   EXPECT_NEAR(b1.object_scale, 0.04, 1e-3);
 
   GenerateOptions refine_cloud = ball;
-  refine_cloud.refine = true;
+  refine_cloud.refinement = GenerateOptions::Refinement::full;
   EXPECT_THROW(session.run(refine_cloud), InputError);  // --refine needs the object's SDF
   GenerateOptions none = box;
   none.n = 0;
   EXPECT_THROW(session.run(none), InputError);
+}
+
+// --clear moves each grasp just out of the object: synthesised grasps pushed 15 mm toward the box centre, checked
+// against the analytic box (the refinement itself works on the cached grid SDF).
+TEST(GenerateStage, ClearMovesGraspsOutOfTheObject) {
+  LoadedHand h = load_hand({}, "parametric");
+  const object::ObjectModel box = synth::demo_object("box");
+  auto grasps = synth::GraspSynthesizer(h.model, h.functional, box, synth::SynthOptions{}).generate(4, 7);
+  ASSERT_EQ(grasps.size(), 4u);
+  eval::GraspSimulator sim(h.model, h.functional, eval::make_demo_shape("box"));
+  for (auto& g : grasps) {
+    g.T_w.translation() -= 0.015 * g.T_w.translation().normalized();
+    EXPECT_GT(sim.penetration(Pose::from(g.T_w), g.q), 0.005) << "pushed in";
+  }
+  auto cleared = grasps;
+  refine_grasps(h, box, GenerateOptions::Refinement::clear, cleared, 1);
+  for (size_t i = 0; i < grasps.size(); ++i) {
+    EXPECT_LT(sim.penetration(Pose::from(cleared[i].T_w), cleared[i].q), 0.003) << "grasp " << i;
+    EXPECT_EQ(cleared[i].method, grasps[i].method + "+clear");
+  }
 }
