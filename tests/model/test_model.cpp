@@ -274,3 +274,71 @@ TEST(ModelCheckpoint, AverageIsTheElementwiseMean) {
   funco::test::expect_input_error([&] { average_funco_checkpoints({dir / "a.ckpt", dir / "wide.ckpt"}); }, {"wide.ckpt", "node_dim"});
   funco::test::expect_input_error([&] { average_funco_checkpoints({dir / "a.ckpt", dir / "other_vq.ckpt"}); }, {"other_vq.ckpt", "VQ-VAE"});
 }
+
+// The guidance's penetration term: its gradient against central differences (shared harness), descent on it
+// brings a penetrating arrangement out, and guided sampling ends with less penetration than the same unguided run.
+TEST(ModelDiffusion, PenetrationGuidance) {
+  nn::set_num_threads(1);
+  HandFixture f;
+  FuncoConfig cfg = tiny_config();
+  FuncoModel model(cfg);
+  Schedule sched(cfg);
+  auto obj = fixture::make_sphere(0.05f, 25, cfg.object_dim, 3);
+  HandInput h = make_hand_input(f.tensors, cfg);
+  std::vector<LossRow> rows = {make_row(f, obj->input, 0, 0), make_row(f, obj->input, 3, 0, 0.02)};
+  std::vector<RowSpec> specs;
+  for (auto& r : rows) specs.push_back(row_spec(r, obj->input));
+  Conditioning cond;
+  {
+    nn::NoGradGuard ng;
+    cond = model.condition({&h}, specs);
+  }
+  const SdfGuide guide{&h, obj->input.sdf};
+  Tensor x0({2, kSlots, 6});
+  for (int b = 0; b < 2; ++b) std::copy(rows[size_t(b)].x0.begin(), rows[size_t(b)].x0.end(), x0.data() + b * kSlots * 6);
+
+  Tensor pen0 = guide_penetration(cond, guide, Var(x0)).value();
+  ASSERT_GT(pen0.data()[0], 0.01) << "the centred grasp penetrates the sphere";
+  nn::test::GradCheckOptions opt;
+  opt.eps = 1e-3f, opt.atol = 2e-3, opt.rtol = 3e-2;
+  EXPECT_GRADCHECK("guide penetration", [&](const std::vector<Var>& in) { return sum(guide_penetration(cond, guide, in[0]), {0}); },
+                   {x0.clone()}, opt);
+
+  Tensor x = x0.clone();
+  for (int it = 0; it < 200; ++it) {
+    Var v(x, true);
+    sum(guide_penetration(cond, guide, v), {0}).backward();
+    for (int64_t i = 0; i < x.numel(); ++i) x.data()[i] -= 0.05f * v.grad().data()[i];
+  }
+  Tensor pen1 = guide_penetration(cond, guide, Var(x)).value();
+  for (int b = 0; b < 2; ++b) EXPECT_LT(pen1.data()[b], 0.1 * pen0.data()[b]) << "row " << b;
+
+  // Sampling: 8 rows from the same seed with and without guidance. An untrained model's samples land far from any
+  // object, so this uses the committed checkpoint (on the fixture hand, unseen by it) around a 12 cm sphere.
+  LoadedFunco ck = load_funco_checkpoint(std::filesystem::path(FUNCO_SOURCE_DIR) / "models/checkpoints/funco_cpu.ckpt");
+  HandInput hc = make_hand_input(f.tensors, ck.model->config());
+  auto big = fixture::make_sphere(0.12f, 25, ck.model->config().object_dim, 5, 0.4f, 0.01f);
+  const SdfGuide big_guide{&hc, big->input.sdf};
+  std::vector<RowSpec> many(8, row_spec(rows[0], big->input));
+  Conditioning c8;
+  {
+    nn::NoGradGuard ng;
+    c8 = ck.model->condition({&hc}, many);
+  }
+  auto total = [&](const Tensor& xs) {
+    Tensor p = guide_penetration(c8, big_guide, Var(xs)).value();
+    double s = 0;
+    for (int64_t i = 0; i < p.numel(); ++i) s += p.data()[i];
+    return s;
+  };
+  const Schedule ck_sched(ck.model->config());
+  nn::Rng r1(4), r2(4);
+  SamplingOverrides plain, guided;
+  guided.guidance = 0.05f;
+  const double p_plain = total(ddim_sample(*ck.model, ck_sched, c8, r1, plain));
+  const double p_guided = total(ddim_sample(*ck.model, ck_sched, c8, r2, guided, &big_guide));
+  ASSERT_GT(p_plain, 0.01) << "the unguided samples should reach into the sphere";
+  EXPECT_LT(p_guided, 0.5 * p_plain) << "plain " << p_plain << ", guided " << p_guided;
+  nn::Rng r3(4);
+  EXPECT_THROW(ddim_sample(*ck.model, ck_sched, c8, r3, guided), std::invalid_argument);  // no SDF given
+}
