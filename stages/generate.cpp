@@ -150,12 +150,9 @@ GenerateResult GenerateSession::run(const GenerateOptions& opt) {
   const std::string name = !opt.name.empty() ? opt.name : !opt.object.empty() ? opt.object : "cloud+" + opt.cloud.stem().string();
   if (opt.sampling.steps > impl_->ck.model->config().T) fail_input("--ddim-steps", "exceeds the checkpoint's T");
   hand.gen->set_sampling(opt.sampling);
-  if (opt.sampling.guidance > 0 && !obj.model) fail_input("--guidance", "needs --object (the object's SDF), not --cloud");
-  model::Generated g = hand.gen->generate(obj.cloud, obj.scale, name, opt.n, opt.seed, obj.model ? &obj.model->sdf : nullptr);
+  model::Generated g = hand.gen->generate(obj.cloud, obj.scale, name, opt.n, opt.seed);
   GenerateResult r;
   r.grasps = std::move(g.records);
-  if (opt.sampling.guidance > 0)
-    for (auto& rec : r.grasps) rec.method += "+guided";
   r.ik_rms = std::move(g.ik_rms);
   r.timing = g.timing;
   r.cloud_points = obj.cloud.size(0);
@@ -189,10 +186,6 @@ void refine_grasps(const LoadedHand& hand, const object::ObjectModel& object, Ge
     rec = syn.refine(rec);
     rec.method += refinement_suffix(r);
   }
-}
-
-std::string method_suffix(const GenerateOptions& opt) {
-  return (opt.sampling.guidance > 0 ? "+guided" : "") + refinement_suffix(opt.refinement);
 }
 
 GenerateResult run_generate_stage(const fs::path& cache_root, const fs::path& data_dir, const GenerateOptions& opt) {

@@ -36,8 +36,6 @@ struct GenerateOptions {
 
 // "" / "+clear" / "+refine": what a refinement appends to the records' method.
 std::string refinement_suffix(GenerateOptions::Refinement r);
-// What the options append to the records' method: "+guided" with the penetration guidance, then the refinement's.
-std::string method_suffix(const GenerateOptions& opt);
 
 // Applies the refinement to each record (its method gets the suffix); `jobs` threads.
 void refine_grasps(const LoadedHand& hand, const object::ObjectModel& object, GenerateOptions::Refinement r,

@@ -169,24 +169,10 @@ std::vector<int64_t> ddim_timesteps(int64_t T, int64_t steps) {
   return ts;
 }
 
-Var guide_penetration(const Conditioning& cond, const SdfGuide& guide, const Var& x0) {
-  const HandInput& h = *guide.hand;
-  const int64_t B = x0.size(0), S = kSlots, Q = h.surface.size(1);
-  if (x0.shape() != Shape{B, S, 6} || cond.rows() != B) throw std::invalid_argument("guide_penetration: x0 must be " + shape_str({cond.rows(), S, 6}));
-  Tensor pts({B, S, Q, 3}), w({B, S * Q}), inv_scale({B});
-  for (int64_t b = 0; b < B; ++b) {
-    std::copy_n(h.surface.data(), S * Q * 3, pts.data() + b * S * Q * 3);
-    for (int64_t i = 0; i < S * Q; ++i) w.data()[b * S * Q + i] = h.surface_w.data()[i] * cond.valid.data()[b * S + i / Q];
-    inv_scale.data()[b] = 1.f / cond.scale.data()[b];
-  }
-  Var phi = sdf_lookup(parts_to_object(compose_poses(x0, cond.ref, cond.scale), Var(pts), cond.mirror), {guide.sdf});
-  return sum(relu(-phi) * Var(w), {1}) * Var(inv_scale);
-}
-
 Tensor ddim_sample(const FuncoModel& model, const Schedule& sched, const Conditioning& cond, Rng& rng,
-                   const SamplingOverrides& sampling, const SdfGuide* guide) {
+                   const SamplingOverrides& sampling) {
+  NoGradGuard ng;
   const FuncoConfig& cfg = model.config();
-  if (sampling.guidance > 0 && !(guide && guide->hand)) throw std::invalid_argument("ddim_sample: guidance needs the object's SDF");
   const double injected = sampling.noise_scale >= 0 ? sampling.noise_scale : cfg.noise_scale;
   const double eta = sampling.eta >= 0 ? sampling.eta : cfg.ddim_eta;
   const int64_t steps = sampling.steps > 0 ? sampling.steps : cfg.ddim_steps;
@@ -198,28 +184,14 @@ Tensor ddim_sample(const FuncoModel& model, const Schedule& sched, const Conditi
   std::vector<int64_t> ts = ddim_timesteps(sched.T(), steps);
   for (size_t k = 0; k < ts.size(); ++k) {
     const double ab = sched.alpha_bar[size_t(ts[k])], ab_prev = k + 1 < ts.size() ? sched.alpha_bar[size_t(ts[k + 1])] : 1.0;
-    Tensor eps;
-    {
-      NoGradGuard ng;
-      eps = model.denoise(Var(x), std::vector<int64_t>(size_t(B), ts[k]), cond).value().contiguous();
-    }
+    Tensor eps = model.denoise(Var(x), std::vector<int64_t>(size_t(B), ts[k]), cond).value().contiguous();
     const double sigma = eta * std::sqrt((1 - ab_prev) / (1 - ab)) * std::sqrt(1 - ab / ab_prev);
     const double dir = std::sqrt(std::max(1 - ab_prev - sigma * sigma, 0.0));
-    Tensor x0 = Tensor::empty({B, S, 6});
-    for (int64_t i = 0; i < n; ++i) x0.data()[i] = float((x.data()[i] - std::sqrt(1 - ab) * eps.data()[i]) / std::sqrt(ab));
-    if (sampling.guidance > 0) {
-      for (int it = 0; it < sampling.guidance_iterations; ++it) {
-        Var v(x0, true);
-        sum(guide_penetration(cond, *guide, v), {0}).backward();
-        if (!v.grad().defined()) break;  // nothing inside the object
-        for (int64_t i = 0; i < n; ++i) x0.data()[i] -= sampling.guidance * v.grad().data()[i] * valid(i);
-      }
-      for (int64_t i = 0; i < n; ++i) eps.data()[i] = float((x.data()[i] - std::sqrt(ab) * x0.data()[i]) / std::sqrt(1 - ab));
-    }
     Tensor next = Tensor::empty({B, S, 6});
     for (int64_t i = 0; i < n; ++i) {
+      double x0 = (x.data()[i] - std::sqrt(1 - ab) * eps.data()[i]) / std::sqrt(ab);
       double z = k + 1 < ts.size() ? rng.normal() : 0.0;
-      next.data()[i] = float((std::sqrt(ab_prev) * x0.data()[i] + dir * eps.data()[i] + injected * sigma * z) * valid(i));
+      next.data()[i] = float((std::sqrt(ab_prev) * x0 + dir * eps.data()[i] + injected * sigma * z) * valid(i));
     }
     x = next;
   }

@@ -58,26 +58,11 @@ struct SamplingOverrides {
   int64_t steps = -1;
   float eta = -1.f;
   float noise_scale = -1.f;
-  float guidance = 0;           // > 0: penetration guidance with this step size (needs an SdfGuide; see below)
-  int guidance_iterations = 5;
-};
-
-// Penetration guidance (not the paper's method): at every DDIM step x̂0 takes `guidance_iterations` gradient steps
-// of size `guidance` on the training's penetration term L_p of each row (Σ_j a_j max(−φ(v_j), 0) / object scale over
-// the hand's part surface points v_j composed from x̂0), and ε̂ is replaced by the one consistent with the moved
-// x̂0, so the denoiser sees and completes the corrected arrangement at the next step.
-struct SdfGuide {
-  const HandInput* hand = nullptr;  // the rows' hand (one hand per sampling run)
-  nn::SdfView sdf;                  // the object's grid
 };
 
 // Stochastic DDIM from x_T ~ N(0, I) on valid channels; returns x0 [B, S, 6]. σ_t = η·sqrt((1−ᾱ')/(1−ᾱ))·
 // sqrt(1−ᾱ/ᾱ'); x' = sqrt(ᾱ')·x̂0 + sqrt(1−ᾱ'−σ²)·ε̂ + noise_scale·σ·z.
 Tensor ddim_sample(const FuncoModel& model, const Schedule& sched, const Conditioning& cond, nn::Rng& rng,
-                   const SamplingOverrides& sampling = {}, const SdfGuide* guide = nullptr);
-
-// The penetration term of each row of x0 [B, S, 6] (object-scale units, [B]; differentiable in x0): the quantity
-// the guidance descends.
-Var guide_penetration(const Conditioning& cond, const SdfGuide& guide, const Var& x0);
+                   const SamplingOverrides& sampling = {});
 
 }  // namespace funco::model

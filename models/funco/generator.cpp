@@ -20,9 +20,8 @@ Generator::Generator(const FuncoModel& model, const nn::VqVae& vqvae, const Hand
       realiser_(hand, fh, tensors) {}
 
 Generated Generator::generate(const Tensor& cloud, double object_scale, const std::string& object_name, int64_t n,
-                              uint64_t seed, const object::SdfGrid* sdf) {
+                              uint64_t seed) {
   if (n < 1) throw std::invalid_argument("Generator: n must be >= 1");
-  if (sampling_.guidance > 0 && !sdf) throw std::invalid_argument("Generator: guidance needs the object's SDF");
   Generated out;
   nn::Rng rng(seed);
   std::optional<nn::PackedWeights::Use> packed;  // each weight packed once, reused by every step and call
@@ -42,9 +41,7 @@ Generated Generator::generate(const Tensor& cloud, double object_scale, const st
   }
   out.timing.encode = since(t0);
   t0 = std::chrono::steady_clock::now();
-  std::optional<SdfGuide> guide;
-  if (sdf) guide = SdfGuide{&input_, sdf_view(*sdf)};
-  Tensor x = ddim_sample(model_, sched_, cond, rng, sampling_, guide ? &*guide : nullptr).contiguous();
+  Tensor x = ddim_sample(model_, sched_, cond, rng, sampling_).contiguous();
   out.timing.diffusion = since(t0);
   t0 = std::chrono::steady_clock::now();
   for (int64_t i = 0; i < n; ++i) {

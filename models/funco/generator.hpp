@@ -11,7 +11,6 @@
 #include "models/funco/realiser.hpp"
 #include "models/nn/packed_weights.hpp"
 #include "models/nn/vqvae.hpp"
-#include "models/object/sdf.hpp"
 
 namespace funco::model {
 
@@ -35,10 +34,8 @@ class Generator {
   Generator(const FuncoModel& model, const nn::VqVae& vqvae, const HandModel& hand, const FunctionalHand& fh,
             const HandTensors& tensors);
 
-  // n grasps on the object given by its cloud [N, 3] (object frame, m) and scale (m, bounding radius). sdf: the
-  // object's grid, needed only by the penetration guidance (SamplingOverrides::guidance).
-  Generated generate(const Tensor& cloud, double object_scale, const std::string& object_name, int64_t n, uint64_t seed,
-                     const object::SdfGrid* sdf = nullptr);
+  // n grasps on the object given by its cloud [N, 3] (object frame, m) and scale (m, bounding radius).
+  Generated generate(const Tensor& cloud, double object_scale, const std::string& object_name, int64_t n, uint64_t seed);
   // Off: every linear op through the plain GEMM (the baseline `funco bench generate` measures against).
   void set_packed_weights(bool on) { packed_on_ = on; }
   // DDIM steps, η and injected-noise scale instead of the config's (negative fields keep it). The noise scale is

@@ -48,7 +48,7 @@ void generate_sweep(const Globals& g, GenerateOptions o, std::vector<std::string
       o.seed = hash64(hand + "|" + object + "|" + std::to_string(seed));  // a pair's seed: the base seed and the pair only
       GenerateResult r = session.run(o);
       for (auto& rec : r.grasps) {
-        if (!method.empty()) rec.method = method + method_suffix(o);
+        if (!method.empty()) rec.method = method + refinement_suffix(o.refinement);
         all.push_back(std::move(rec));
       }
       t.encode += r.timing.encode, t.diffusion += r.timing.diffusion, t.ik += r.timing.ik;
@@ -85,8 +85,6 @@ Registrar gen_cmd("generate", "generate grasps: --hand H --object O|--cloud FILE
   sub.add_option("--ddim-steps", o.sampling.steps, "DDIM steps (default: the checkpoint's, the paper's 20)")->check(CLI::Range(1, 1000));
   sub.add_option("--eta", o.sampling.eta, "DDIM η: 0 deterministic, 1 the paper's (default: the checkpoint's)")->check(CLI::Range(0.0, 1.0));
   sub.add_option("--noise-scale", o.sampling.noise_scale, "DDIM injected-noise scale (default: the checkpoint's, the paper's 0.2)")->check(CLI::NonNegativeNumber);
-  sub.add_option("--guidance", o.sampling.guidance, "penetration guidance step size at each DDIM step (0: off, the paper's sampler; needs --object)")->check(CLI::NonNegativeNumber);
-  sub.add_option("--guidance-iterations", o.sampling.guidance_iterations, "gradient steps of the guidance per DDIM step")->check(CLI::Range(1, 100));
   sub.add_flag_callback("--refine", [] { o.refinement = GenerateOptions::Refinement::full; },
                         "refine each grasp with the synthesiser's energy (not the paper's method; method += \"+refine\")");
   sub.add_flag_callback("--clear", [] { o.refinement = GenerateOptions::Refinement::clear; },
