@@ -59,20 +59,26 @@ heldout: build objects
 grasps-stats: build
 	$(RUN) grasps --stats --file $(GRASP_SET)
 
-# Trains the `cpu` config (one engine thread: see docs/model.md) on the training set plus the held-out grasps (the
-# validation loss) and installs models/checkpoints/funco_cpu.ckpt.
+# Trains the `cpu` model (one engine thread: see docs/model.md) from scratch on the training set plus the held-out
+# grasps (the validation loss), keeping every epoch's weights (DIR/epoch_NNN.ckpt, for `make model-eval CKPT=...`
+# and `funco train --average`), and installs models/checkpoints/funco_cpu.ckpt: the last epoch, or with AVERAGE="6 7 8"
+# the mean weights of those epochs. The committed checkpoint is `make train EPOCHS=9 AVERAGE="6 7 8 9"`
+# (configs/cpu_long.json: 40 epochs when EPOCHS is not given); rerunning resumes from DIR/last.ckpt.
 TRAIN_GRASPS ?= $(GRASP_SET)
 TRAIN_DIR    ?= out/train/cpu
-EPOCHS       ?= 30
-# TRAIN_INIT=models/checkpoints/funco_cpu.ckpt warm-starts a new TRAIN_DIR from the committed weights;
-# TRAIN_CONFIG=configs/cpu_finetune.json is the lower learning rate and heavier penetration term used for that.
+EPOCHS       ?=
+# TRAIN_INIT=models/checkpoints/funco_cpu.ckpt warm-starts a new TRAIN_DIR from the committed weights
+# (TRAIN_CONFIG=configs/cpu_finetune.json: the lower learning rate used for that).
 TRAIN_INIT   ?=
-TRAIN_CONFIG ?= cpu
+TRAIN_CONFIG ?= configs/cpu_long.json
+AVERAGE      ?=
+comma := ,
+AVERAGE_CKPTS = $(subst $() ,$(comma),$(strip $(foreach e,$(AVERAGE),$(TRAIN_DIR)/epoch_$(shell printf %03d $(e)).ckpt)))
 train: build
 	@mkdir -p $(TRAIN_DIR)
 	$(RUN) grasps --merge $(TRAIN_GRASPS),$(HELDOUT_SET) --out $(TRAIN_DIR)/grasps.fgs
-	$(FUNCO) --cache $(CACHE) $(if $(DATA),--data $(DATA),) --jobs 1 train --config $(TRAIN_CONFIG) --grasps $(TRAIN_DIR)/grasps.fgs --out $(TRAIN_DIR) --epochs $(EPOCHS) $(if $(TRAIN_INIT),--init $(TRAIN_INIT),)
-	$(FUNCO) train --out $(TRAIN_DIR) --export models/checkpoints/funco_cpu.ckpt
+	$(FUNCO) --cache $(CACHE) $(if $(DATA),--data $(DATA),) --jobs 1 train --config $(TRAIN_CONFIG) --grasps $(TRAIN_DIR)/grasps.fgs --out $(TRAIN_DIR) --keep-epochs $(if $(EPOCHS),--epochs $(EPOCHS),) $(if $(TRAIN_INIT),--init $(TRAIN_INIT),)
+	$(FUNCO) train $(if $(AVERAGE),--average $(AVERAGE_CKPTS),--out $(TRAIN_DIR)) --export models/checkpoints/funco_cpu.ckpt
 	cp $(TRAIN_DIR)/loss.csv models/checkpoints/funco_cpu.loss.csv
 
 # make generate HAND=leaphand OBJECT=ycb+lemon [N=20]

@@ -85,11 +85,12 @@ Registrar gen_cmd("generate", "generate grasps: --hand H --object O|--cloud FILE
   sub.add_option("--ddim-steps", o.sampling.steps, "DDIM steps (default: the checkpoint's, the paper's 20)")->check(CLI::Range(1, 1000));
   sub.add_option("--eta", o.sampling.eta, "DDIM η: 0 deterministic, 1 the paper's (default: the checkpoint's)")->check(CLI::Range(0.0, 1.0));
   sub.add_option("--noise-scale", o.sampling.noise_scale, "DDIM injected-noise scale (default: the checkpoint's, the paper's 0.2)")->check(CLI::NonNegativeNumber);
-  sub.add_flag_callback("--refine", [] { o.refinement = GenerateOptions::Refinement::full; },
+  auto* refine = sub.add_flag_callback("--refine", [] { o.refinement = GenerateOptions::Refinement::full; },
                         "refine each grasp with the synthesiser's energy (not the paper's method; method += \"+refine\")");
   sub.add_flag_callback("--clear", [] { o.refinement = GenerateOptions::Refinement::clear; },
                         "move each grasp just out of the object: the synthesiser's LM on penetration, self and limits only "
-                        "(not the paper's method; method += \"+clear\")");
+                        "(not the paper's method; method += \"+clear\")")
+      ->excludes(refine);
   sub.callback([&g] {
     o.cloud = cloud, o.ckpt = ckpt.empty() ? default_model_checkpoint() : std::filesystem::path(ckpt), o.out = out, o.jobs = g.jobs;
     if (!hands.empty()) return generate_sweep(g, o, hands, objects, split, method, out);
