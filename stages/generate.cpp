@@ -148,7 +148,8 @@ GenerateResult GenerateSession::run(const GenerateOptions& opt) {
   Impl::Object from_cloud;
   const Impl::Object& obj = opt.object.empty() ? (from_cloud = impl_->cloud_object(opt.cloud)) : impl_->object(opt.object);
   const std::string name = !opt.name.empty() ? opt.name : !opt.object.empty() ? opt.object : "cloud+" + opt.cloud.stem().string();
-  if (opt.sampling.steps > impl_->ck.model->config().T) fail_input("--ddim-steps", "exceeds the checkpoint's T");
+  if (const int64_t T = impl_->ck.model->config().T; opt.sampling.steps != -1 && (opt.sampling.steps < 1 || opt.sampling.steps > T))
+    fail_input("--ddim-steps", "must be 1 to the checkpoint's T = " + std::to_string(T) + ", not " + std::to_string(opt.sampling.steps));
   hand.gen->set_sampling(opt.sampling);
   model::Generated g = hand.gen->generate(obj.cloud, obj.scale, name, opt.n, opt.seed);
   GenerateResult r;

@@ -63,6 +63,11 @@ TEST(GenerateStage, ASessionMatchesOneOffRunsAndReusesItsLoads) {
   GenerateOptions none = box;
   none.n = 0;
   EXPECT_THROW(session.run(none), InputError);
+  for (int64_t steps : {int64_t(0), int64_t(1001)}) {  // DDIM steps must be 1 to the checkpoint's T = 1000
+    GenerateOptions bad = box;
+    bad.sampling.steps = steps;
+    EXPECT_THROW(session.run(bad), InputError) << steps;
+  }
 }
 
 // --clear moves each grasp just out of the object: synthesised grasps pushed 15 mm toward the box centre, checked
