@@ -38,6 +38,7 @@ nlohmann::json EpochLog::to_json() const {
           {"wrist_r", wrist_r}, {"other_t", other_t},
           {"other_r", other_r}, {"penetration", penetration},
           {"contact", contact}, {"val_loss", std::isfinite(val_loss) ? nlohmann::json(val_loss) : nlohmann::json()},
+          {"val_loss_ema", std::isfinite(val_loss_ema) ? nlohmann::json(val_loss_ema) : nlohmann::json()},
           {"seconds", seconds}, {"rows_per_second", rows_per_second}};
 }
 
@@ -47,6 +48,8 @@ EpochLog EpochLog::from_json(const nlohmann::json& j) {
   e.wrist_t = j.at("wrist_t"), e.wrist_r = j.at("wrist_r"), e.other_t = j.at("other_t"), e.other_r = j.at("other_r");
   e.penetration = j.at("penetration"), e.contact = j.at("contact");
   e.val_loss = j.at("val_loss").is_null() ? NAN : j.at("val_loss").get<double>();
+  const auto ve = j.value("val_loss_ema", nlohmann::json());  // absent in runs trained before `ema`
+  e.val_loss_ema = ve.is_null() ? NAN : ve.get<double>();
   e.seconds = j.at("seconds"), e.rows_per_second = j.at("rows_per_second");
   return e;
 }
@@ -87,12 +90,15 @@ LossRow make_row(const Data& d, const Item& it, int64_t t, int k) {
 
 std::string csv_text(const std::vector<EpochLog>& h) {
   std::ostringstream s;
-  s << "epoch,lr,loss,wrist_t,wrist_r,other_t,other_r,penetration,contact,val_loss,seconds,rows_per_second\n";
+  s << "epoch,lr,loss,wrist_t,wrist_r,other_t,other_r,penetration,contact,val_loss,val_loss_ema,seconds,rows_per_second\n";
   for (auto& e : h) {
     s << e.epoch << ',' << e.lr << ',' << e.loss << ',' << e.wrist_t << ',' << e.wrist_r << ',' << e.other_t << ','
       << e.other_r << ',' << e.penetration << ',' << e.contact << ',';
-    if (std::isfinite(e.val_loss)) s << e.val_loss;
-    s << ',' << e.seconds << ',' << e.rows_per_second << '\n';
+    for (double v : {e.val_loss, e.val_loss_ema}) {
+      if (std::isfinite(v)) s << v;
+      s << ',';
+    }
+    s << e.seconds << ',' << e.rows_per_second << '\n';
   }
   return s.str();
 }
@@ -103,7 +109,7 @@ cv::Mat loss_plot(const std::vector<EpochLog>& h) {
   cv::Mat img(H, W, CV_8UC3, cv::Scalar(255, 255, 255));
   double lo = 1e30, hi = -1e30;
   for (auto& e : h)
-    for (double v : {e.loss, e.val_loss})
+    for (double v : {e.loss, e.val_loss, e.val_loss_ema})
       if (std::isfinite(v) && v > 0) lo = std::min(lo, std::log10(v)), hi = std::max(hi, std::log10(v));
   if (!(hi >= lo)) lo = -1, hi = 1;
   lo = std::floor(lo * 2) / 2, hi = std::ceil(hi * 2) / 2;
@@ -125,7 +131,7 @@ cv::Mat loss_plot(const std::vector<EpochLog>& h) {
   cv::putText(img, buf, {L, H - Bm + 20}, cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(30, 30, 30));
   std::snprintf(buf, sizeof buf, "epoch %g", e1);
   cv::putText(img, buf, {W - R - 80, H - Bm + 20}, cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(30, 30, 30));
-  cv::putText(img, "FunCo training loss (blue: train, red: validation)", {L, 25}, cv::FONT_HERSHEY_SIMPLEX, 0.55,
+  cv::putText(img, "FunCo training loss (blue: train, red: validation, green: its weight average)", {L, 25}, cv::FONT_HERSHEY_SIMPLEX, 0.55,
               cv::Scalar(30, 30, 30));
   auto series = [&](auto get, cv::Scalar col) {
     for (size_t i = 0; i < h.size(); ++i) {
@@ -140,6 +146,7 @@ cv::Mat loss_plot(const std::vector<EpochLog>& h) {
   };
   series([](const EpochLog& e) { return e.loss; }, cv::Scalar(200, 90, 20));
   series([](const EpochLog& e) { return e.val_loss; }, cv::Scalar(40, 40, 210));
+  series([](const EpochLog& e) { return e.val_loss_ema; }, cv::Scalar(40, 160, 40));
   return img;
 }
 
@@ -256,6 +263,12 @@ TrainResult run_train_stage(const fs::path& cache_root, const fs::path& data_dir
   }
   nn::Adam adam(net->named_parameters(), {.lr = cfg.lr});
   nn::StepLR sched_lr(adam, cfg.lr_step, cfg.lr_gamma);
+  // The weight average (config `ema`): resumed from last.ckpt, else it starts from the initial weights.
+  std::unique_ptr<nn::WeightEma> ema;
+  if (cfg.ema > 0) {
+    ema = std::make_unique<nn::WeightEma>(net->named_parameters(), cfg.ema);
+    if (resumed && nn::has_weight_average(resumed->raw)) nn::load_weight_average(resumed->raw, *ema, ckpt.string());
+  }
   TrainResult res;
   res.checkpoint = ckpt;
   res.config = cfg;
@@ -288,6 +301,20 @@ TrainResult run_train_stage(const fs::path& cache_root, const fs::path& data_dir
   nn::Rng val_noise_rng(778);
   Tensor val_eps = Tensor::randn({int64_t(val_rows.size()), kSlots, 6}, val_noise_rng);
 
+  auto validation_loss = [&] {
+    if (val_rows.empty()) return double(NAN);
+    nn::NoGradGuard ng;
+    double tot = 0;
+    const int64_t chunk = 64;
+    for (int64_t a = 0; a < int64_t(val_rows.size()); a += chunk) {
+      int64_t b = std::min<int64_t>(a + chunk, int64_t(val_rows.size()));
+      std::vector<LossRow> part(val_rows.begin() + a, val_rows.begin() + b);
+      tot += model::diffusion_loss(*net, sched, d.hand_ptrs, d.object_ptrs, part, val_eps.slice(0, a, b).contiguous()).total.item() *
+             double(b - a);
+    }
+    return tot / double(val_rows.size());
+  };
+
   if (std::getenv("FUNCO_PROFILE")) nn::set_profiling(true);
   for (int64_t epoch = res.start_epoch; epoch < cfg.epochs; ++epoch) {
     sched_lr.set_epoch(epoch);
@@ -311,6 +338,7 @@ TrainResult run_train_stage(const fs::path& cache_root, const fs::path& data_dir
       L.total.backward();
       if (cfg.clip > 0) nn::clip_grad_norm(net->parameters(), cfg.clip);
       adam.step();
+      if (ema) ema->update();
       log.loss += L.total.item(), log.wrist_t += L.wrist_t.item(), log.wrist_r += L.wrist_r.item();
       log.other_t += L.other_t.item(), log.other_r += L.other_r.item();
       if (L.penetration.defined()) log.penetration += L.penetration.item();
@@ -320,17 +348,11 @@ TrainResult run_train_stage(const fs::path& cache_root, const fs::path& data_dir
     bar.finish();
     for (double* v : {&log.loss, &log.wrist_t, &log.wrist_r, &log.other_t, &log.other_r, &log.penetration, &log.contact})
       *v /= double(steps);
-    if (!val_rows.empty()) {
-      nn::NoGradGuard ng;
-      double tot = 0;
-      const int64_t chunk = 64;
-      for (int64_t a = 0; a < int64_t(val_rows.size()); a += chunk) {
-        int64_t b = std::min<int64_t>(a + chunk, int64_t(val_rows.size()));
-        std::vector<LossRow> part(val_rows.begin() + a, val_rows.begin() + b);
-        tot += model::diffusion_loss(*net, sched, d.hand_ptrs, d.object_ptrs, part, val_eps.slice(0, a, b).contiguous()).total.item() *
-               double(b - a);
-      }
-      log.val_loss = tot / double(val_rows.size());
+    log.val_loss = validation_loss();
+    if (ema) {  // the same rows on the weight average
+      ema->swap_with_weights();
+      log.val_loss_ema = validation_loss();
+      ema->swap_with_weights();
     }
     log.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     log.rows_per_second = double(steps * cfg.batch * cfg.timesteps_per_grasp) / log.seconds;
@@ -340,11 +362,16 @@ TrainResult run_train_stage(const fs::path& cache_root, const fs::path& data_dir
     nlohmann::json meta = {{"epoch", epoch + 1}, {"history", hist}, {"grasps", opt.grasps.string()},
                            {"grasps_hash", grasps_hash}, {"references", K}};
     if (!init_meta.is_null()) meta["init"] = init_meta;
-    model::save_funco_checkpoint(ckpt, *net, *vq, &adam, meta);  // atomic
+    model::save_funco_checkpoint(ckpt, *net, *vq, &adam, meta, ema.get());  // atomic
     if (opt.keep_epochs) {
       char name[32];
-      std::snprintf(name, sizeof name, "epoch_%03d.ckpt", int(epoch + 1));
-      model::save_funco_checkpoint(opt.out / name, *net, *vq, nullptr, meta);
+      std::snprintf(name, sizeof name, "epoch_%03d", int(epoch + 1));
+      model::save_funco_checkpoint(opt.out / (name + std::string(".ckpt")), *net, *vq, nullptr, meta);
+      if (ema) {  // and the weight average at this epoch, as a plain model checkpoint
+        ema->swap_with_weights();
+        model::save_funco_checkpoint(opt.out / (name + std::string(".ema.ckpt")), *net, *vq, nullptr, meta);
+        ema->swap_with_weights();
+      }
     }
     write_file_atomic(opt.out / "loss.csv", csv_text(res.history));
     write_png((opt.out / "loss.png").string(), loss_plot(res.history));
@@ -356,9 +383,9 @@ TrainResult run_train_stage(const fs::path& cache_root, const fs::path& data_dir
       for (size_t i = 0; i < ops.size() && i < 12; ++i) std::fprintf(stderr, "  %-24s %.3f s\n", ops[i].second.c_str(), ops[i].first);
       nn::profile_reset();
     }
-    std::fprintf(stderr, "epoch %lld: loss %.4f (wrist t %.3f r %.3f, parts t %.3f r %.3f, pen %.4f, contact %.4f) val %.4f  %.1f s\n",
+    std::fprintf(stderr, "epoch %lld: loss %.4f (wrist t %.3f r %.3f, parts t %.3f r %.3f, pen %.4f, contact %.4f) val %.4f (ema %.4f)  %.1f s\n",
                  (long long)log.epoch, log.loss, log.wrist_t, log.wrist_r, log.other_t, log.other_r, log.penetration,
-                 log.contact, log.val_loss, log.seconds);
+                 log.contact, log.val_loss, log.val_loss_ema, log.seconds);
   }
   return res;
 }

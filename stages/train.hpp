@@ -29,7 +29,7 @@ struct TrainOptions {
   std::filesystem::path init;
   int64_t max_val_rows = 320;       // validation rows (grasp × timestep), fixed noise
   int64_t steps_per_epoch = 0;      // 0: ceil(train grasps / batch)
-  bool keep_epochs = false;         // also write DIR/epoch_NNN.ckpt (weights only) after each epoch, for --average
+  bool keep_epochs = false;         // also write DIR/epoch_NNN.ckpt (weights only; with `ema` also epoch_NNN.ema.ckpt) after each epoch
   int jobs = 0;
 };
 
@@ -37,6 +37,7 @@ struct EpochLog {
   int64_t epoch = 0;
   double lr = 0, loss = 0, wrist_t = 0, wrist_r = 0, other_t = 0, other_r = 0, penetration = 0, contact = 0;
   double val_loss = NAN;  // L_d + geometric terms on held-out-object grasps (NaN when there are none)
+  double val_loss_ema = NAN;  // the same on the weight average (NaN without `ema`)
   double seconds = 0, rows_per_second = 0;
   nlohmann::json to_json() const;
   static EpochLog from_json(const nlohmann::json& j);
@@ -54,9 +55,5 @@ struct TrainResult {
 
 TrainResult run_train_stage(const std::filesystem::path& cache_root, const std::filesystem::path& data_dir,
                             const TrainOptions& opt);
-
-}  // namespace funco
-
-namespace funco {
 
 }  // namespace funco

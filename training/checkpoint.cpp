@@ -111,10 +111,10 @@ void save_training_state(const std::filesystem::path& path, const std::string& c
   save_checkpoint(path, ck);
 }
 
-void load_model(const Checkpoint& ck, const Module& model, const std::string& where) {
+void load_model(const Checkpoint& ck, const Module& model, const std::string& where, const std::string& prefix) {
   for (auto& [n, p] : model.named_parameters()) {
-    const Tensor* t = ck.find("model." + n);
-    if (!t) fail_input(where, "checkpoint has no parameter '" + n + "'");
+    const Tensor* t = ck.find(prefix + n);
+    if (!t) fail_input(where, "checkpoint has no " + std::string(prefix == "ema." ? "averaged " : "") + "parameter '" + n + "'");
     if (t->shape() != p.shape())
       fail_input(where, "parameter '" + n + "' has shape " + shape_str(t->shape()) + " in the checkpoint, model expects " +
                             shape_str(p.shape()));
@@ -129,6 +129,25 @@ void load_optimizer(const Checkpoint& ck, Adam& optim, const std::string& where)
     if (n.rfind("optim.", 0) == 0) st.emplace_back(n.substr(6), t);
   if (st.empty()) fail_input(where, "checkpoint holds no optimizer state");
   optim.load_state(st, where);
+}
+
+void save_weight_average(Checkpoint& ck, const WeightEma& ema) {
+  for (size_t i = 0; i < ema.params().size(); ++i) ck.tensors.emplace_back("ema." + ema.params()[i].first, ema.shadows()[i]);
+  ck.tensors.emplace_back("ema_steps", Tensor::scalar(float(ema.steps())));
+}
+
+bool has_weight_average(const Checkpoint& ck) { return ck.find("ema_steps") != nullptr; }
+
+void load_weight_average(const Checkpoint& ck, WeightEma& ema, const std::string& where) {
+  const Tensor* steps = ck.find("ema_steps");
+  if (!steps) fail_input(where, "checkpoint holds no weight average");
+  std::vector<Tensor> shadows;
+  for (auto& [n, p] : ema.params()) {
+    const Tensor* t = ck.find("ema." + n);
+    if (!t) fail_input(where, "checkpoint has no averaged parameter '" + n + "'");
+    shadows.push_back(t->clone());
+  }
+  ema.load(std::move(shadows), int64_t(steps->item()), where);
 }
 
 }  // namespace funco::nn

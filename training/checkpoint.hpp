@@ -32,8 +32,13 @@ Checkpoint load_checkpoint(const std::filesystem::path& path);
 // Model parameters become "model.<name>", optimiser state "optim.<entry>".
 void save_training_state(const std::filesystem::path& path, const std::string& config, const Module& model,
                          const Adam* optim = nullptr);
-// Copies the stored parameters into `model` (every parameter must be present with its shape).
-void load_model(const Checkpoint& ck, const Module& model, const std::string& where);
+// Copies the stored parameters into `model` (every parameter must be present with its shape); prefix "ema."
+// loads a weight average saved with save_weight_average instead.
+void load_model(const Checkpoint& ck, const Module& model, const std::string& where, const std::string& prefix = "model.");
 void load_optimizer(const Checkpoint& ck, Adam& optim, const std::string& where);
+// A WeightEma as "ema.<param>" tensors plus an "ema_steps" scalar; has_weight_average tells whether a file holds one.
+void save_weight_average(Checkpoint& ck, const WeightEma& ema);
+bool has_weight_average(const Checkpoint& ck);
+void load_weight_average(const Checkpoint& ck, WeightEma& ema, const std::string& where);
 
 }  // namespace funco::nn

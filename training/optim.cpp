@@ -1,6 +1,8 @@
 #include "training/optim.hpp"
 
+#include <algorithm>
 #include <cmath>
+#include <stdexcept>
 
 #include "models/nn/kernels.hpp"
 #include "pipeline/core/error.hpp"
@@ -88,6 +90,41 @@ void StepLR::step() { set_epoch(epoch_ + 1); }
 void StepLR::set_epoch(int64_t e) {
   epoch_ = e;
   opt_.set_lr(base_ * std::pow(gamma_, float(e / step_size_)));
+}
+
+WeightEma::WeightEma(NamedParams params, float decay) : params_(std::move(params)), decay_(decay) {
+  if (!(decay >= 0.f && decay < 1.f)) throw std::invalid_argument("WeightEma: decay must be in [0, 1)");
+  for (auto& [n, p] : params_) shadow_.push_back(p.value().contiguous().clone());
+}
+
+void WeightEma::update() {
+  ++t_;
+  const float d = std::min(decay_, float(1 + t_) / float(10 + t_));
+  for (size_t i = 0; i < params_.size(); ++i) {
+    const Tensor w = params_[i].second.value().contiguous();
+    float* s = shadow_[i].data();
+    const float* pw = w.data();
+    for (int64_t j = 0, n = w.numel(); j < n; ++j) s[j] = d * s[j] + (1.f - d) * pw[j];
+  }
+}
+
+void WeightEma::swap_with_weights() {
+  for (size_t i = 0; i < params_.size(); ++i) {
+    Tensor live = params_[i].second.value().contiguous().clone();
+    params_[i].second.mutable_value().copy_from(shadow_[i]);
+    shadow_[i] = std::move(live);
+  }
+}
+
+void WeightEma::load(std::vector<Tensor> shadows, int64_t steps, const std::string& where) {
+  if (shadows.size() != params_.size())
+    fail_input(where, "weight average has " + std::to_string(shadows.size()) + " tensors, the model " + std::to_string(params_.size()));
+  for (size_t i = 0; i < params_.size(); ++i)
+    if (shadows[i].shape() != params_[i].second.shape())
+      fail_input(where, "weight average of '" + params_[i].first + "' has shape " + shape_str(shadows[i].shape()) + ", expected " +
+                            shape_str(params_[i].second.shape()));
+  shadow_ = std::move(shadows);
+  t_ = steps;
 }
 
 float clip_grad_norm(const std::vector<Var>& params, float max_norm) {

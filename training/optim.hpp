@@ -58,6 +58,28 @@ class StepLR {
   int64_t epoch_ = 0;
 };
 
+// Exponential moving average of a model's weights (Polyak averaging), the weights to evaluate and export:
+// after every optimiser step shadow ← d·shadow + (1 − d)·w with d = min(decay, (1 + t) / (10 + t)), so the
+// first steps do not keep the random initialisation. Stored as the shadows by parameter name plus the step count.
+class WeightEma {
+ public:
+  WeightEma(NamedParams params, float decay);  // the shadows start as copies of the weights
+  void update();
+  void swap_with_weights();  // the model then holds the averages; call again to restore
+  int64_t steps() const { return t_; }
+  float decay() const { return decay_; }
+  const NamedParams& params() const { return params_; }
+  const std::vector<Tensor>& shadows() const { return shadow_; }
+  // Restores shadows (same order and shapes as params()) and the step count; throws InputError naming `where`.
+  void load(std::vector<Tensor> shadows, int64_t steps, const std::string& where);
+
+ private:
+  NamedParams params_;
+  float decay_;
+  std::vector<Tensor> shadow_;
+  int64_t t_ = 0;
+};
+
 // Scales all gradients so their joint L2 norm is at most max_norm; returns the norm before clipping.
 float clip_grad_norm(const std::vector<Var>& params, float max_norm);
 

@@ -5,7 +5,7 @@
 namespace funco::model {
 
 void save_funco_checkpoint(const std::filesystem::path& path, const FuncoModel& model, const nn::VqVae& vqvae,
-                           const nn::Adam* optim, const nlohmann::json& meta) {
+                           const nn::Adam* optim, const nlohmann::json& meta, const nn::WeightEma* ema) {
   nn::Checkpoint ck;
   nlohmann::json cfg = {{"format", "funco"},
                         {"funco", nlohmann::json::parse(model.config().to_json())},
@@ -16,6 +16,7 @@ void save_funco_checkpoint(const std::filesystem::path& path, const FuncoModel& 
   for (auto& [n, p] : vqvae.named_parameters()) ck.tensors.emplace_back("vqvae." + n, p.value().contiguous());
   if (optim)
     for (auto& [n, t] : optim->state()) ck.tensors.emplace_back("optim." + n, t);
+  if (ema) nn::save_weight_average(ck, *ema);
   nn::save_checkpoint(path, ck);
 }
 
@@ -41,6 +42,11 @@ LoadedFunco load_funco_checkpoint(const std::filesystem::path& path) {
     if (n.rfind("vqvae.", 0) == 0) vq.tensors.emplace_back("model." + n.substr(6), t);
   nn::load_model(vq, *out.vqvae, where + " (embedded VQ-VAE)");
   return out;
+}
+
+void use_weight_average(LoadedFunco& ck, const std::string& where) {
+  if (!nn::has_weight_average(ck.raw)) fail_input(where, "holds no weight average (trained without `ema`)");
+  nn::load_model(ck.raw, *ck.model, where, "ema.");
 }
 
 LoadedFunco average_funco_checkpoints(const std::vector<std::filesystem::path>& paths) {

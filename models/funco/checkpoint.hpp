@@ -2,7 +2,7 @@
 // A FunCo checkpoint holds everything generation needs: the model config, the model weights and the frozen
 // VQ-VAE (config + weights, embedded), plus optionally the Adam state and free-form training metadata
 // (epoch, loss history) for resuming. Format: training/checkpoint.hpp (version 1) with tensors "model.*",
-// "vqvae.*", "optim.*" and the config text {"funco": …, "vqvae": …, "meta": …}.
+// "vqvae.*", "optim.*", "ema.*" (a weight average) and the config text {"funco": …, "vqvae": …, "meta": …}.
 #include <filesystem>
 #include <memory>
 #include <vector>
@@ -16,7 +16,8 @@
 namespace funco::model {
 
 void save_funco_checkpoint(const std::filesystem::path& path, const FuncoModel& model, const nn::VqVae& vqvae,
-                           const nn::Adam* optim = nullptr, const nlohmann::json& meta = nlohmann::json::object());
+                           const nn::Adam* optim = nullptr, const nlohmann::json& meta = nlohmann::json::object(),
+                           const nn::WeightEma* ema = nullptr);
 
 struct LoadedFunco {
   FuncoConfig config;
@@ -27,6 +28,8 @@ struct LoadedFunco {
 };
 // InputError / CorruptCache naming the file on any problem (missing, truncated, not a FunCo checkpoint, shapes).
 LoadedFunco load_funco_checkpoint(const std::filesystem::path& path);
+// Replaces the loaded weights with the checkpoint's weight average (a run trained with `ema`); InputError when it has none.
+void use_weight_average(LoadedFunco& ck, const std::string& where);
 
 // The element-wise mean of the weights of checkpoints of one run (e.g. its last few epochs): one model whose
 // success varies less from epoch to epoch than any single one. They must share the architecture, the noise

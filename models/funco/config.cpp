@@ -62,6 +62,7 @@ void FuncoConfig::validate() const {
   need(ddim_eta >= 0 && noise_scale >= 0, "ddim_eta and noise_scale must be >= 0");
   need(lambda_p >= 0 && lambda_c >= 0 && contact_threshold > 0, "loss weights must be >= 0");
   need(lr > 0 && lr_step > 0 && lr_gamma > 0 && epochs >= 0, "lr, lr_step, lr_gamma must be positive");
+  need(ema >= 0 && ema < 1, "ema must be in [0, 1)");
   need(batch > 0 && timesteps_per_grasp > 0 && surface_points > 0 && clip >= 0, "batch, timesteps_per_grasp, surface_points must be positive");
 }
 

@@ -22,7 +22,7 @@ enum class ConfigPart { architecture, schedule, sampling, loss, training };
   X(ddim_steps, sampling) X(ddim_eta, sampling) X(noise_scale, sampling)                                          \
   X(lambda_p, loss) X(lambda_c, loss) X(contact_threshold, loss) X(surface_points, loss)                          \
   X(lr, training) X(lr_step, training) X(lr_gamma, training) X(epochs, training) X(batch, training)               \
-  X(timesteps_per_grasp, training) X(clip, training) X(seed, training)
+  X(timesteps_per_grasp, training) X(clip, training) X(seed, training) X(ema, training)
 
 struct FuncoConfig {
   std::string name = "cpu";
@@ -58,6 +58,7 @@ struct FuncoConfig {
   float clip = 1.f;           // global gradient-norm clip (0 = off)
   int64_t surface_points = 32;  // part surface points per slot used by the losses (of the hand's P)
   uint64_t seed = 1;
+  float ema = 0.f;            // decay of the weight average exported and kept per epoch (0 = off; 0.9997 ≈ 3,300 steps)
 
   void validate() const;  // std::invalid_argument naming the field
   // The fields of `parts` in which this config and `other` differ, in declaration order.

@@ -1,4 +1,5 @@
 // `funco train`: trains the FunCo model on a grasp file (resumable run directory), or exports a run's checkpoint.
+#include <cmath>
 #include <sstream>
 
 #include "datasets/grasps/text_io.hpp"
@@ -29,7 +30,8 @@ Registrar train_cmd("train", "train the FunCo model: --config cpu|paper|tiny|FIL
   static bool keep_epochs = false;
   sub.add_flag("--keep-epochs", keep_epochs, "also write DIR/epoch_NNN.ckpt (weights only) after each epoch, e.g. for --average");
   static std::string export_to;
-  sub.add_option("--export", export_to, "instead of training: write --out DIR's last.ckpt without optimiser state to FILE");
+  sub.add_option("--export", export_to, "instead of training: write --out DIR's last.ckpt without optimiser state to FILE "
+                                         "(its weight average when the config has `ema`)");
   static std::vector<std::string> average;
   sub.add_option("--average", average, "with --export: write the mean weights of these checkpoints (one run's epochs) instead")
       ->delimiter(',');
@@ -37,8 +39,12 @@ Registrar train_cmd("train", "train the FunCo model: --config cpu|paper|tiny|FIL
     if (!average.empty() && export_to.empty()) throw InputError("--average: give the output file with --export FILE");
     if (!export_to.empty()) {
       if (out.empty() && average.empty()) throw InputError("--export: give the run directory with --out DIR");
-      auto ck = average.empty() ? model::load_funco_checkpoint(std::filesystem::path(out) / "last.ckpt")
-                                : model::average_funco_checkpoints({average.begin(), average.end()});
+      const std::filesystem::path last = std::filesystem::path(out) / "last.ckpt";
+      auto ck = average.empty() ? model::load_funco_checkpoint(last) : model::average_funco_checkpoints({average.begin(), average.end()});
+      if (average.empty() && nn::has_weight_average(ck.raw)) {
+        model::use_weight_average(ck, last.string());
+        ck.meta["weights"] = "ema";
+      }
       model::save_funco_checkpoint(export_to, *ck.model, *ck.vqvae, nullptr, ck.meta);
       emit(g, {{"exported", export_to}, {"bytes", std::filesystem::file_size(export_to)}}, "wrote " + export_to + "\n");
       return;
@@ -57,7 +63,9 @@ Registrar train_cmd("train", "train the FunCo model: --config cpu|paper|tiny|FIL
     text << "\n";
     if (!r.history.empty()) {
       const EpochLog& e = r.history.back();
-      text << "epoch " << e.epoch << ": loss " << e.loss << ", validation " << e.val_loss << "\n";
+      text << "epoch " << e.epoch << ": loss " << e.loss << ", validation " << e.val_loss;
+      if (std::isfinite(e.val_loss_ema)) text << " (weight average " << e.val_loss_ema << ")";
+      text << "\n";
     }
     text << "checkpoint: " << r.checkpoint.string() << "\n";
     emit(g, r.to_json(), text.str());

@@ -1,11 +1,13 @@
 // Modules' registry, Adam/AdamW against closed forms, LR schedule, clipping, checkpoints
 // (round trip, resume, damaged files) and an end-to-end learning test.
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
 
 #include <gmock/gmock.h>
 
+#include "pipeline/core/error.hpp"
 #include "pipeline/core/io.hpp"
 #include "pipeline/core/paths.hpp"
 #include "tests/support/gradcheck.hpp"
@@ -94,6 +96,53 @@ TEST(NnOptim, StepLRAndClipping) {
   EXPECT_NEAR(b.grad().data()[0], 0.8f, 1e-5);
   EXPECT_NEAR(clip_grad_norm({a, b}, 10.f), 1.f, 1e-5);  // below the limit: unchanged
   EXPECT_NEAR(a.grad().data()[0], 0.6f, 1e-5);
+}
+
+// Weights held at w after starting at w0: the shadow is w + (w0 − w)·Π d_t (closed form of the recursion), and the
+// checkpoint round trip and the swap keep it.
+TEST(NnOptim, WeightAverageMatchesTheClosedFormAndRoundTrips) {
+  Rng r(3);
+  TinyNet net(r);
+  net.scale.mutable_value().data()[0] = 1.f;
+  WeightEma ema(net.named_parameters(), 0.5f);
+  net.scale.mutable_value().data()[0] = 3.f;
+  double prod = 1;
+  for (int t = 1; t <= 12; ++t) {
+    ema.update();
+    prod *= std::min(0.5, (1.0 + t) / (10.0 + t));  // ramped decay, capped at 0.5 from step 8
+  }
+  EXPECT_EQ(ema.steps(), 12);
+  size_t scale = 0;
+  while (scale < ema.params().size() && ema.params()[scale].first != "scale") ++scale;
+  ASSERT_LT(scale, ema.params().size());
+  EXPECT_NEAR(ema.shadows()[scale].data()[0], 3.0 - 2.0 * prod, 1e-6);
+  const size_t other = scale == 0 ? 1 : 0;
+  EXPECT_FLOAT_EQ(ema.shadows()[other].data()[0], ema.params()[other].second.value().data()[0]);  // unchanged weights average to themselves
+
+  Checkpoint ck;
+  save_weight_average(ck, ema);
+  EXPECT_TRUE(has_weight_average(ck));
+  WeightEma back(net.named_parameters(), 0.5f);
+  load_weight_average(ck, back, "ema.ckpt");
+  EXPECT_EQ(back.steps(), 12);
+  EXPECT_EQ(back.shadows()[scale].to_vector(), ema.shadows()[scale].to_vector());
+  Rng r2(4);
+  TinyNet other_net(r2);
+  load_model(ck, other_net, "ema.ckpt", "ema.");
+  EXPECT_NEAR(other_net.scale.value().data()[0], 3.0 - 2.0 * prod, 1e-6);
+
+  back.swap_with_weights();
+  EXPECT_NEAR(net.scale.value().data()[0], 3.0 - 2.0 * prod, 1e-6);
+  back.swap_with_weights();
+  EXPECT_EQ(net.scale.value().data()[0], 3.f);
+  try {
+    load_weight_average(Checkpoint{}, back, "plain.ckpt");
+    ADD_FAILURE() << "no error for a checkpoint without an average";
+  } catch (const funco::InputError& e) {
+    EXPECT_THAT(e.what(), HasSubstr("plain.ckpt"));
+    EXPECT_THAT(e.what(), HasSubstr("no weight average"));
+  }
+  EXPECT_THROW(WeightEma(net.named_parameters(), 1.f), std::invalid_argument);
 }
 
 TEST(NnOptim, ManualSeedIsRepeatable) {

@@ -9,6 +9,7 @@
 #include "datasets/hand/hand_registry.hpp"
 #include "models/funco/checkpoint.hpp"
 #include "pipeline/core/error.hpp"
+#include "pipeline/core/io.hpp"
 #include "pipeline/core/paths.hpp"
 #include "stages/train.hpp"
 #include "tests/support/support.hpp"
@@ -87,3 +88,37 @@ TEST(TrainStage, ResumeRefusesAnotherGraspFileAndInitWarmStarts) {
   bad.out = dir / "run_d", bad.init = dir / "run_a" / "last.ckpt", bad.config = "cpu";
   funco::test::expect_input_error([&] { run_train_stage(dir / "cache", {}, bad); }, {"last.ckpt", "another architecture", "node_dim"});
 }
+
+// A config with `ema`: each kept epoch also has the weight average, last.ckpt carries it (so export writes it and
+// a resume continues it: 1 + 1 epochs give the same average as 2).
+TEST(TrainStage, WeightAverageIsKeptExportedAndResumed) {
+  fs::path dir = make_temp_dir("train_ema");
+  write_parametric_grasps(dir / "a.csv", 6, 1);
+  funco::write_file_atomic(dir / "ema.json", R"({"name": "tiny", "ema": 0.9})");
+  TrainOptions o;
+  o.config = (dir / "ema.json").string(), o.grasps = dir / "a.csv", o.out = dir / "straight", o.epochs = 2;
+  o.steps_per_epoch = 6, o.jobs = 1, o.keep_epochs = true;
+  TrainResult a = run_train_stage(dir / "cache", {}, o);
+  ASSERT_EQ(a.history.size(), 2u);
+  const fs::path run = dir / "straight";
+  EXPECT_GT(weight_distance(run / "epoch_002.ckpt", run / "epoch_002.ema.ckpt"), 0.0);
+  auto last = model::load_funco_checkpoint(run / "last.ckpt");
+  EXPECT_FLOAT_EQ(last.config.ema, 0.9f);
+  model::use_weight_average(last, "last.ckpt");
+  model::save_funco_checkpoint(dir / "exported.ckpt", *last.model, *last.vqvae);
+  EXPECT_EQ(weight_distance(dir / "exported.ckpt", run / "epoch_002.ema.ckpt"), 0.0);
+
+  o.out = dir / "resumed", o.epochs = 1, o.keep_epochs = false;
+  run_train_stage(dir / "cache", {}, o);
+  o.epochs = 2;
+  TrainResult b = run_train_stage(dir / "cache", {}, o);
+  EXPECT_EQ(b.start_epoch, 1);
+  auto resumed = model::load_funco_checkpoint(dir / "resumed" / "last.ckpt");
+  model::use_weight_average(resumed, "last.ckpt");
+  model::save_funco_checkpoint(dir / "resumed.ckpt", *resumed.model, *resumed.vqvae);
+  EXPECT_EQ(weight_distance(dir / "exported.ckpt", dir / "resumed.ckpt"), 0.0);
+
+  auto plain = model::load_funco_checkpoint(run / "epoch_001.ckpt");  // weights-only files hold no average
+  funco::test::expect_input_error([&] { model::use_weight_average(plain, "epoch_001.ckpt"); }, {"epoch_001.ckpt", "no weight average"});
+}
+
