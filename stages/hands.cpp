@@ -1,5 +1,7 @@
 #include "stages/hands.hpp"
 
+#include <optional>
+
 #include "datasets/hand/hand_registry.hpp"
 #include "datasets/hand/procedural.hpp"
 #include "pipeline/core/cache.hpp"
@@ -15,10 +17,48 @@ std::string hand_item(const std::string& hand, const FunctionalOptions& opt) {
   return hand + (opt.fpa ? "" : ".nofpa") + (opt.cfa ? "" : ".nocfa");
 }
 
+namespace {
+
+// One hand of the stage: its cached tensors when the manifest matches, else built (from `loaded` when the caller
+// already holds the hand under default options, else loaded here) and committed.
+HandsStageResult hand_tensors_item(StageCache& cache, const fs::path& data_dir, const std::string& name,
+                                   const FunctionalOptions& opt, bool force, const LoadedHand* loaded) {
+  std::string item = hand_item(name, opt);
+  nlohmann::json key = {{"fpa", opt.fpa}, {"cfa", opt.cfa}, {"cloud_points", opt.cloud_points}, {"seed", opt.seed}};
+  if (name == "parametric") {
+    key["source"] = hex64(hash64(parametric_hand_urdf({}) + parametric_hand_annotation({})));
+  } else {
+    fs::path ann = annotation_path(name);
+    key["annotation"] = hex64(hash_file(ann));
+    key["urdf"] = hex64(hash_file(resolve_urdf(data_dir, load_annotation(ann).urdf, ann.string())));
+  }
+  HandsStageResult r;
+  r.hand = name;
+  fs::path out = cache.path(item);
+  if (!force && cache.fresh(item, key)) {
+    try {
+      r.tensors = load_hand_tensors(out);
+      return r;
+    } catch (const CorruptCache&) {  // fall through: rebuild
+    }
+  }
+  std::optional<LoadedHand> own;
+  if (!loaded) loaded = &own.emplace(load_hand(data_dir, name, opt));
+  r.tensors = make_hand_tensors(loaded->model, loaded->functional);
+  r.rebuilt = true;
+  save_hand_tensors(out, r.tensors);
+  std::vector<fs::path> deps(loaded->model.mesh_files.begin(), loaded->model.mesh_files.end());
+  cache.commit(item, key, {out}, deps);
+  return r;
+}
+
+}  // namespace
+
 HandTensors stage_hand_tensors(const fs::path& cache_root, const fs::path& data_dir, const std::string& hand,
                                const LoadedHand& loaded) {
   if (fs::path(hand).extension() == ".yaml") return make_hand_tensors(loaded.model, loaded.functional);
-  return std::move(run_hands_stage(cache_root, data_dir, {hand}, {}, 1).front().tensors);
+  StageCache cache(cache_root, "hands", kStageVersion);
+  return std::move(hand_tensors_item(cache, data_dir, hand, {}, false, &loaded).tensors);
 }
 
 std::vector<HandsStageResult> run_hands_stage(const fs::path& cache_root, const fs::path& data_dir,
@@ -28,32 +68,7 @@ std::vector<HandsStageResult> run_hands_stage(const fs::path& cache_root, const 
   std::vector<HandsStageResult> results(hands.size());
   Progress progress("hands", hands.size());
   parallel_for(hands.size(), jobs, [&](size_t i) {
-    const std::string& name = hands[i];
-    std::string item = hand_item(name, opt);
-    nlohmann::json key = {{"fpa", opt.fpa}, {"cfa", opt.cfa}, {"cloud_points", opt.cloud_points}, {"seed", opt.seed}};
-    if (name == "parametric") {
-      key["source"] = hex64(hash64(parametric_hand_urdf({}) + parametric_hand_annotation({})));
-    } else {
-      fs::path ann = annotation_path(name);
-      key["annotation"] = hex64(hash_file(ann));
-      key["urdf"] = hex64(hash_file(resolve_urdf(data_dir, load_annotation(ann).urdf, ann.string())));
-    }
-    results[i].hand = name;
-    fs::path out = cache.path(item);
-    if (!force && cache.fresh(item, key)) {
-      try {
-        results[i].tensors = load_hand_tensors(out);
-        progress.tick();
-        return;
-      } catch (const CorruptCache&) {  // fall through: rebuild
-      }
-    }
-    LoadedHand h = load_hand(data_dir, name, opt);
-    results[i].tensors = make_hand_tensors(h.model, h.functional);
-    results[i].rebuilt = true;
-    save_hand_tensors(out, results[i].tensors);
-    std::vector<fs::path> deps(h.model.mesh_files.begin(), h.model.mesh_files.end());
-    cache.commit(item, key, {out}, deps);
+    results[i] = hand_tensors_item(cache, data_dir, hands[i], opt, force, nullptr);
     progress.tick();
   });
   progress.finish();

@@ -19,7 +19,8 @@ struct HandsStageResult {
 std::string hand_item(const std::string& hand, const FunctionalOptions& opt);
 
 // The tensors of one loaded hand as training saw them: from the hands stage (default options) for a registered
-// hand or `parametric`, built directly for an annotation given as a .yaml path (not a cache item).
+// hand or `parametric`, built directly for an annotation given as a .yaml path (not a cache item). `loaded` must be
+// the hand under default options; a cache miss builds from it instead of loading the hand again.
 HandTensors stage_hand_tensors(const std::filesystem::path& cache_root, const std::filesystem::path& data_dir,
                                const std::string& hand, const LoadedHand& loaded);
 

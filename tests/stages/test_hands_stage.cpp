@@ -37,6 +37,19 @@ TEST(HandsStage, SecondRunIsNoOpAndCorruptCacheIsRebuilt) {
   EXPECT_TRUE(fs::exists(cache / "hands" / "parametric.nofpa.bin"));
 }
 
+// A caller that holds the hand gets the stage's tensors: built from its hand on a miss (and cached), read on a hit.
+TEST(HandsStage, StageHandTensorsOfALoadedHandAreTheStages) {
+  fs::path cache = make_temp_dir("hands_stage_loaded");
+  LoadedHand h = load_hand({}, "parametric");
+  const HandTensors built = stage_hand_tensors(cache, {}, "parametric", h);
+  EXPECT_TRUE(fs::exists(cache / "hands" / "parametric.bin"));
+  auto stage = run_hands_stage(cache, {}, {"parametric"}, {}, 1);
+  EXPECT_FALSE(stage[0].rebuilt);  // the miss above committed the item
+  EXPECT_EQ(stage[0].tensors.clouds, built.clouds);
+  EXPECT_EQ(stage[0].tensors.ref_poses, built.ref_poses);
+  EXPECT_EQ(stage_hand_tensors(cache, {}, "parametric", h).clouds, built.clouds);
+}
+
 TEST(HandsStage, TensorsConsistentWithTheFunctionalHand) {
   fs::path cache = make_temp_dir("hands_stage2");
   const HandTensors t = run_hands_stage(cache, {}, {"parametric"}, {}, 1)[0].tensors;
