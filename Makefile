@@ -67,6 +67,8 @@ grasps-stats: build
 TRAIN_GRASPS ?= $(GRASP_SET)
 TRAIN_DIR    ?= out/train/cpu
 EPOCHS       ?=
+# TRAIN_CONFIG=configs/cpu_ema.json also keeps a moving average of the weights (DIR/epoch_NNN.ema.ckpt), and without
+# AVERAGE that average is what gets installed.
 # TRAIN_INIT=models/checkpoints/funco_cpu.ckpt warm-starts a new TRAIN_DIR from the committed weights
 # (TRAIN_CONFIG=configs/cpu_finetune.json: the lower learning rate used for that).
 TRAIN_INIT   ?=

@@ -28,7 +28,7 @@ Registrar train_cmd("train", "train the FunCo model: --config cpu|paper|tiny|FIL
   sub.add_option("--init", init, "warm start a new --out from this checkpoint's weights (same architecture; fresh optimiser "
                                  "and epochs; lr and loss weights from --config/--lr), e.g. models/checkpoints/funco_cpu.ckpt on a larger grasp set");
   static bool keep_epochs = false;
-  sub.add_flag("--keep-epochs", keep_epochs, "also write DIR/epoch_NNN.ckpt (weights only) after each epoch, e.g. for --average");
+  sub.add_flag("--keep-epochs", keep_epochs, "also write DIR/epoch_NNN.ckpt (weights only; with `ema` also the average, epoch_NNN.ema.ckpt) after each epoch, e.g. for --average");
   static std::string export_to;
   sub.add_option("--export", export_to, "instead of training: write --out DIR's last.ckpt without optimiser state to FILE "
                                          "(its weight average when the config has `ema`)");
