@@ -364,12 +364,13 @@ TrainResult run_train_stage(const fs::path& cache_root, const fs::path& data_dir
     if (!init_meta.is_null()) meta["init"] = init_meta;
     model::save_funco_checkpoint(ckpt, *net, *vq, &adam, meta, ema.get());  // atomic
     if (opt.keep_epochs) {
-      char name[32];
-      std::snprintf(name, sizeof name, "epoch_%03d", int(epoch + 1));
-      model::save_funco_checkpoint(opt.out / (name + std::string(".ckpt")), *net, *vq, nullptr, meta);
+      char buf[32];
+      std::snprintf(buf, sizeof buf, "epoch_%03d", int(epoch + 1));
+      const std::string name = buf;
+      model::save_funco_checkpoint(opt.out / (name + ".ckpt"), *net, *vq, nullptr, meta);
       if (ema) {  // and the weight average at this epoch, as a plain model checkpoint
         ema->swap_with_weights();
-        model::save_funco_checkpoint(opt.out / (name + std::string(".ema.ckpt")), *net, *vq, nullptr, meta);
+        model::save_funco_checkpoint(opt.out / (name + ".ema.ckpt"), *net, *vq, nullptr, meta);
         ema->swap_with_weights();
       }
     }

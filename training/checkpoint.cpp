@@ -114,7 +114,7 @@ void save_training_state(const std::filesystem::path& path, const std::string& c
 void load_model(const Checkpoint& ck, const Module& model, const std::string& where, const std::string& prefix) {
   for (auto& [n, p] : model.named_parameters()) {
     const Tensor* t = ck.find(prefix + n);
-    if (!t) fail_input(where, "checkpoint has no " + std::string(prefix == "ema." ? "averaged " : "") + "parameter '" + n + "'");
+    if (!t) fail_input(where, "checkpoint has no parameter '" + n + "'");
     if (t->shape() != p.shape())
       fail_input(where, "parameter '" + n + "' has shape " + shape_str(t->shape()) + " in the checkpoint, model expects " +
                             shape_str(p.shape()));

@@ -94,7 +94,7 @@ void StepLR::set_epoch(int64_t e) {
 
 WeightEma::WeightEma(NamedParams params, float decay) : params_(std::move(params)), decay_(decay) {
   if (!(decay >= 0.f && decay < 1.f)) throw std::invalid_argument("WeightEma: decay must be in [0, 1)");
-  for (auto& [n, p] : params_) shadow_.push_back(p.value().contiguous().clone());
+  for (auto& [n, p] : params_) shadow_.push_back(p.value().clone());
 }
 
 void WeightEma::update() {
@@ -110,7 +110,7 @@ void WeightEma::update() {
 
 void WeightEma::swap_with_weights() {
   for (size_t i = 0; i < params_.size(); ++i) {
-    Tensor live = params_[i].second.value().contiguous().clone();
+    Tensor live = params_[i].second.value().clone();
     params_[i].second.mutable_value().copy_from(shadow_[i]);
     shadow_[i] = std::move(live);
   }

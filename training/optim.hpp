@@ -67,7 +67,6 @@ class WeightEma {
   void update();
   void swap_with_weights();  // the model then holds the averages; call again to restore
   int64_t steps() const { return t_; }
-  float decay() const { return decay_; }
   const NamedParams& params() const { return params_; }
   const std::vector<Tensor>& shadows() const { return shadow_; }
   // Restores shadows (same order and shapes as params()) and the step count; throws InputError naming `where`.

@@ -121,4 +121,3 @@ TEST(TrainStage, WeightAverageIsKeptExportedAndResumed) {
   auto plain = model::load_funco_checkpoint(run / "epoch_001.ckpt");  // weights-only files hold no average
   funco::test::expect_input_error([&] { model::use_weight_average(plain, "epoch_001.ckpt"); }, {"epoch_001.ckpt", "no weight average"});
 }
-
