@@ -11,7 +11,7 @@
 namespace funco::eval {
 
 SuccessSummary summarize_success(const std::vector<std::string>& hand, const std::vector<std::string>& object,
-                                 const std::vector<SimResult>& results) {
+                                 const std::vector<SimResult>& results, double start_rule) {
   if (hand.size() != results.size() || object.size() != results.size())
     throw InputError("summarize_success: " + std::to_string(hand.size()) + " hand names, " + std::to_string(object.size()) +
                      " object names, " + std::to_string(results.size()) + " results");
@@ -19,7 +19,7 @@ SuccessSummary summarize_success(const std::vector<std::string>& hand, const std
   for (size_t i = 0; i < results.size(); ++i) {
     Rate& r = s.per_hand_object[{hand[i], object[i]}];
     ++r.grasps;
-    r.successes += results[i].success ? 1 : 0;
+    r.successes += results[i].success && results[i].start_penetration <= start_rule ? 1 : 0;
   }
   std::map<std::string, std::vector<double>> by_hand, by_object;
   for (auto& [key, r] : s.per_hand_object) {

@@ -1,6 +1,7 @@
 #pragma once
 // Evaluation metrics of DESIGN §9: success rates (per object, per hand, mean over hands), diversity of the
 // successful grasps, displacement distribution.
+#include <cmath>
 #include <map>
 #include <string>
 #include <vector>
@@ -25,8 +26,10 @@ struct SuccessSummary {
 };
 
 // hand[i], object[i] name grasp i; results[i] its simulation. InputError when the sizes differ.
+// start_rule (m): count a held grasp only when its start penetration is at most this (the filter's stricter
+// rule, SimOptions::filter_start_penetration); the default counts every held grasp, as the paper's protocol does.
 SuccessSummary summarize_success(const std::vector<std::string>& hand, const std::vector<std::string>& object,
-                                 const std::vector<SimResult>& results);
+                                 const std::vector<SimResult>& results, double start_rule = INFINITY);
 
 // Grasp state vector [wrist translation (m, 3), wrist rotation as an axis-angle vector (rad, 3), q].
 Eigen::VectorXd grasp_state(const Pose& T_w, const Eigen::VectorXd& q);

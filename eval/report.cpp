@@ -166,6 +166,8 @@ std::vector<ResultRecord> load_results(const fs::path& path) {
     if (r.contains("links_in_contact") && r["links_in_contact"].is_number_integer())
       rec.sim.links_in_contact = r["links_in_contact"].get<int>();
     if (r.contains("cpu_s") && r["cpu_s"].is_number()) rec.sim.cpu_seconds = r["cpu_s"].get<double>();
+    if (r.contains("start_penetration_m") && r["start_penetration_m"].is_number())
+      rec.sim.start_penetration = r["start_penetration_m"].get<double>();
     if (!r.contains("t") || !r.contains("quat_wxyz") || !r.contains("q")) fail_input(w, "missing \"t\", \"quat_wxyz\" or \"q\"");
     rec.T_w.t = vec(r["t"], w + ".t", 3);
     Eigen::Vector4d qw = vec(r["quat_wxyz"], w + ".quat_wxyz", 4);
@@ -218,8 +220,10 @@ ReportData summarize_report(const std::vector<ResultRecord>& records, const std:
     for (auto& r : records)
       if (r.method == m) hn.push_back(r.hand), on.push_back(r.object), sims.push_back(r.sim);
     st.success = summarize_success(hn, on, sims);
+    st.start_rule = summarize_success(hn, on, sims, SimOptions{}.filter_start_penetration);
+    st.deep_starts = size_t(std::count_if(sims.begin(), sims.end(), [](auto& x) { return x.start_penetration > SimOptions{}.filter_start_penetration; }));
     st.displacement_all = displacement_quantiles(sims);
-    std::vector<double> seen, unseen;
+    std::vector<double> seen, unseen, seen_rule, unseen_rule;
     for (auto& h : d.hands) {
       std::vector<Pose> T;
       std::vector<Eigen::VectorXd> q;
@@ -231,11 +235,13 @@ ReportData summarize_report(const std::vector<ResultRecord>& records, const std:
       st.successes[h] = size_t(std::count_if(s.begin(), s.end(), [](auto& x) { return x.success; }));
       st.diversity[h] = diversity(T, q, s);
       st.displacement[h] = displacement_quantiles(s);
-      if (hand_group(h) == HandGroup::seen) seen.push_back(st.success.per_hand.at(h));
-      if (hand_group(h) == HandGroup::unseen) unseen.push_back(st.success.per_hand.at(h));
+      if (hand_group(h) == HandGroup::seen) seen.push_back(st.success.per_hand.at(h)), seen_rule.push_back(st.start_rule.per_hand.at(h));
+      if (hand_group(h) == HandGroup::unseen) unseen.push_back(st.success.per_hand.at(h)), unseen_rule.push_back(st.start_rule.per_hand.at(h));
     }
     st.seen_mean = mean_of(seen);
     st.unseen_mean = mean_of(unseen);
+    st.start_rule_seen_mean = mean_of(seen_rule);
+    st.start_rule_unseen_mean = mean_of(unseen_rule);
     d.stats.push_back(std::move(st));
   }
   return d;
@@ -269,6 +275,26 @@ ReportText format_report(const ReportData& d, const std::vector<ReportImage>& pl
     t.rows.push_back(row);
   }
   doc.table(t);
+
+  doc.h(2, "Success with the filter's start rule (%)");
+  doc.p("The paper's protocol (above) simulates every grasp. The training-set filter is stricter: it fails at once a grasp "
+        "with a hand sample more than " + f1(1000 * SimOptions{}.filter_start_penetration, "%.0f") +
+        " mm inside the object at the opened start state. Here held grasps count only when their start passes that rule.");
+  Table sr;
+  sr.head = {"Method", "Starts deeper (%)"};
+  if (any_seen) sr.head.push_back("Seen mean");
+  if (any_unseen) sr.head.push_back("Unseen mean");
+  sr.head.push_back("Mean");
+  for (auto& st : d.stats) {
+    size_t n = 0;
+    for (auto& [h, k] : st.grasps) n += k;
+    std::vector<std::string> row = {st.method, pct(n ? double(st.deep_starts) / double(n) : 0.0)};
+    if (any_seen) row.push_back(pct(st.start_rule_seen_mean));
+    if (any_unseen) row.push_back(pct(st.start_rule_unseen_mean));
+    row.push_back(pct(st.start_rule.mean_over_hands));
+    sr.rows.push_back(row);
+  }
+  doc.table(sr);
 
   doc.h(2, "Grasp counts (successes / grasps)");
   Table c;

@@ -41,6 +41,9 @@ struct MethodStats {
   std::map<std::string, Quantiles> displacement;    // per hand
   Quantiles displacement_all;
   double seen_mean = NAN, unseen_mean = NAN;  // mean of per-hand rates over the hands of the group present
+  SuccessSummary start_rule;  // held grasps whose start passes the filter's start-penetration rule
+  double start_rule_seen_mean = NAN, start_rule_unseen_mean = NAN;
+  size_t deep_starts = 0;     // grasps starting deeper than that rule
 };
 
 struct ReportData {

@@ -390,7 +390,7 @@ SimResult GraspSimulator::simulate(const Pose& T_w, const Eigen::VectorXd& q) co
   int deepest_link = -1;
   res.start_penetration = penetration(T_w, outer, &deepest_link);
   if (deepest_link >= 0) res.start_penetration_link = model_.links[size_t(deepest_link)].name;
-  if (res.start_penetration > opt_.start_penetration) return done("penetration at start");
+  if (opt_.filter_mode && res.start_penetration > opt_.filter_start_penetration) return done("penetration at start");
 
   const Impl& I = *impl_;
   SimTK::MultibodySystem system;

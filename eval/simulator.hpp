@@ -32,8 +32,13 @@ struct SimOptions {
   double disturb_seconds = 1.0;      // per direction: +x, +y, +z, -x, -y, -z
   double disturb_accel = 0.5;        // force = disturb_accel * object mass (N)
   double success_displacement = 0.02;  // m, object displacement over the disturbance phases
-  bool filter_mode = false;          // also require |final object position| <= filter_position
+  // Filter mode is the training-set filter (DESIGN §8), stricter than the paper's protocol (validate mode): it also
+  // needs |final object position| <= filter_position and rejects at once a hand sample deeper than
+  // filter_start_penetration inside the object at the outer state. Validate mode simulates every grasp, as Isaac
+  // Gym does; its results still record the start penetration (summarize_success's start_rule).
+  bool filter_mode = false;
   double filter_position = 0.05;
+  double filter_start_penetration = 0.005;  // m
   // Contact model.
   double friction = 3.0;
   double contact_stiffness = 2e5;    // N/m per sample point (>= 1e5, DESIGN §9)
@@ -49,7 +54,6 @@ struct SimOptions {
   // Integration.
   double accuracy = 1e-3;
   double report_interval = 0.05;     // s: NaN / explosion / CPU budget checks happen at every report
-  double start_penetration = 0.005;  // m: deeper hand-object overlap at the outer state fails at once
   double explode_distance = 10.0;    // m: object farther than this from the origin = exploded (a free
                                      // object under the six disturbances ends 2.6 m away)
   double cpu_budget = 20.0;          // CPU seconds per grasp before it is stopped ("timeout")

@@ -13,7 +13,7 @@
 namespace funco {
 
 namespace fs = std::filesystem;
-static constexpr int kStageVersion = 1;
+static constexpr int kStageVersion = 2;  // 2: validate mode runs every grasp (no start-penetration rejection)
 
 namespace {
 
@@ -63,8 +63,11 @@ EvalStageResult run_eval_stage(const fs::path& cache_root, const fs::path& data_
   std::vector<std::string> hand_of, object_of;
   for (auto& r : records) hand_of.push_back(r.hand), object_of.push_back(r.object);
   auto summary = eval::summarize_success(hand_of, object_of, results);
+  auto strict = eval::summarize_success(hand_of, object_of, results, opt.filter_start_penetration);
   nlohmann::json doc = {{"grasps", grasp_file.string()}, {"mode", filter_mode ? "filter" : "validate"},
                         {"count", records.size()}, {"mean_success_over_hands", summary.mean_over_hands},
+                        {"start_rule_m", opt.filter_start_penetration},
+                        {"mean_success_over_hands_start_rule", strict.mean_over_hands},
                         {"per_hand", nlohmann::json::object()}, {"per_hand_object", nlohmann::json::array()},
                         {"results", nlohmann::json::array()}};
   for (size_t i = 0; i < records.size(); ++i) doc["results"].push_back(result_json(records[i], results[i]));

@@ -51,6 +51,8 @@ void eval_file(const Globals& g, const std::string& file, bool filter, const std
   }
   text << "mean over hands: " << 100 * doc["mean_success_over_hands"].get<double>() << " % of " << doc["count"] << " grasps ("
        << (rebuilt ? "simulated" : "cached") << ")\n";
+  text << "  counting a start deeper than " << 1000 * doc["start_rule_m"].get<double>() << " mm in the object as failed: "
+         << 100 * doc["mean_success_over_hands_start_rule"].get<double>() << " %\n";
   if (!out_file.empty()) {
     if (fs::path(out_file).extension() == ".json") {
       write_file_atomic(out_file, doc.dump(1) + "\n");

@@ -30,6 +30,18 @@ TEST(Metrics, SuccessRatesAverageObjectsThenHands) {
   EXPECT_THROW(summarize_success({"a"}, obj, r), InputError);
 }
 
+TEST(Metrics, TheStartRuleCountsOnlyShallowStarts) {
+  std::vector<std::string> hand = {"a", "a", "a", "b"};
+  std::vector<std::string> obj = {"x", "x", "x", "x"};
+  std::vector<SimResult> r = {result(true, 0), result(true, 0), result(false, 1), result(true, 0)};
+  r[1].start_penetration = 0.009;  // held, but started 9 mm deep
+  r[3].start_penetration = 0.005;  // exactly at the rule: counts
+  EXPECT_DOUBLE_EQ(summarize_success(hand, obj, r).mean_over_hands, (2.0 / 3 + 1) / 2);
+  auto strict = summarize_success(hand, obj, r, 0.005);
+  EXPECT_DOUBLE_EQ(strict.per_hand.at("a"), 1.0 / 3);
+  EXPECT_DOUBLE_EQ(strict.mean_over_hands, (1.0 / 3 + 1) / 2);
+}
+
 TEST(Metrics, DiversityIsTheMeanSampleStd) {
   std::vector<Pose> T(3);
   T[1].t = Eigen::Vector3d(0.1, 0, 0);

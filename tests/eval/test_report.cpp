@@ -39,6 +39,7 @@ std::vector<double> pq(double v) { return std::vector<double>(size_t(parametric_
 //   leaphand ycb+lemon  F(null)   -> 0     leaphand shape+box  S   -> 1     => leaphand 0.5 (1/2)
 //   parametric shape+box S F      -> 0.5                                    => parametric 0.5 (1/2)
 //   mean over hands (0.75 + 0.5 + 0.5) / 3 = 58.3 %, seen 75.0, unseen 50.0; 5 / 8 grasps.
+//   With the start rule one allegro lemon success (9 mm deep at the start) fails: allegro 0.5, mean 50.0 %.
 // Method "dro" (dro.json, empty method -> the file stem):
 //   allegro ycb+lemon F -> 0, shape+box S -> 1 => 0.5; leaphand shape+box F F => 0; parametric shape+sphere S S => 1
 //   mean (0.5 + 0 + 1) / 3 = 50.0 %, seen 50.0, unseen 0.0; 3 / 6 grasps.
@@ -52,6 +53,7 @@ Fixture write_fixture() {
   auto& ra = a["results"];
   ra.push_back(rec("funco", "allegro", "ycb+lemon", true, 0.004, "", {0.01, 0.02, 0.10}, {0.1, 0.2}));
   ra.push_back(rec("funco", "allegro", "ycb+lemon", true, 0.010, "", {0.03, 0.02, 0.12}, {0.3, 0.2}));
+  ra.back()["start_penetration_m"] = 0.009;  // held, but deeper at the start than the filter's 5 mm rule
   ra.push_back(rec("funco", "allegro", "shape+box", true, 0.003, "", {0.05, 0.05, 0.11}, {0.5, 0.6}));
   ra.push_back(rec("funco", "allegro", "shape+box", false, 0.030, "displaced", {0, 0, 0.1}, {0, 0}));
   ra.push_back(rec("funco", "leaphand", "ycb+lemon", false, nullptr, "penetration at start", {0, 0, 0.1}, {0, 0}));
@@ -106,6 +108,11 @@ TEST(Report, TablesMatchHandCounts) {
   EXPECT_DOUBLE_EQ(a.unseen_mean, 0.5);
   EXPECT_EQ(a.grasps.at("allegro"), 4u);
   EXPECT_EQ(a.successes.at("allegro"), 3u);
+  EXPECT_EQ(a.deep_starts, 1u);
+  EXPECT_DOUBLE_EQ(a.start_rule.per_hand.at("allegro"), 0.5);
+  EXPECT_DOUBLE_EQ(a.start_rule.mean_over_hands, 0.5);
+  EXPECT_DOUBLE_EQ(a.start_rule_seen_mean, 0.5);
+  EXPECT_DOUBLE_EQ(a.start_rule_unseen_mean, 0.5);
   const MethodStats& b = d.stats[1];
   EXPECT_DOUBLE_EQ(b.success.mean_over_hands, 0.5);
   EXPECT_DOUBLE_EQ(b.unseen_mean, 0.0);
@@ -143,6 +150,9 @@ TEST(Report, MarkdownAndHtmlShowTheNumbers) {
   EXPECT_NE(md.find("| funco | 75.0 | 50.0 | 50.0 | 75.0 | 50.0 | 58.3 |"), std::string::npos) << md;
   EXPECT_NE(md.find("| dro | 50.0 | 0.0 | 100.0 | 50.0 | 0.0 | 50.0 |"), std::string::npos) << md;
   EXPECT_NE(md.find("| funco | 3 / 4 | 1 / 2 | 1 / 2 | 5 / 8 |"), std::string::npos) << md;
+  // Start-rule table: 1 of 8 funco grasps starts deeper than 5 mm; seen, unseen, mean.
+  EXPECT_NE(md.find("| funco | 12.5 | 50.0 | 50.0 | 50.0 |"), std::string::npos) << md;
+  EXPECT_NE(md.find("| dro | 0.0 | 50.0 | 0.0 | 50.0 |"), std::string::npos) << md;
   EXPECT_NE(md.find("| dro | 1 / 2 | 0 / 2 | 2 / 2 | 3 / 6 |"), std::string::npos) << md;
   // Per-object row of funco, shape+box: allegro 1/2, leaphand 1/1, parametric 1/2 -> mean 66.7.
   EXPECT_NE(md.find("| shape+box | 50.0 (1/2) | 100.0 (1/1) | 50.0 (1/2) | 66.7 |"), std::string::npos) << md;

@@ -18,7 +18,7 @@ TEST(Seed, ApproachGraspTouchesWithoutDeepPenetration) {
   EXPECT_LT(pen, 0.01);    // ... without burying themselves
   Eigen::VectorXd outer, inner;
   closing_targets(h.model, h.functional, g.q, 0.25, 0.15, outer, inner);
-  EXPECT_LE(sim.penetration(g.T_w, outer), sim.options().start_penetration);
+  EXPECT_LE(sim.penetration(g.T_w, outer), sim.options().filter_start_penetration);
 }
 
 TEST(Seed, AllegroOnABoxRunsTheProtocol) {

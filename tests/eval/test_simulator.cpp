@@ -234,10 +234,18 @@ TEST_F(CubeGrasp, PenetrationAtStartAndCpuBudget) {
   auto g = cube_grasp();
   Pose deep = g.T_w;
   deep.t += deep.R.col(1) * 0.02;  // palm pushed 2 cm into the cube
-  GraspSimulator sim(hand.model, hand.functional, cube);
+  SimOptions filter;
+  filter.filter_mode = true;
+  GraspSimulator sim(hand.model, hand.functional, cube, filter);
   auto r = sim.simulate(deep, g.q);
   EXPECT_EQ(r.failure, "penetration at start");
   EXPECT_GT(r.start_penetration, 0.015);
+  EXPECT_EQ(r.simulated_seconds, 0.0);
+  // The paper's protocol (validate mode) has no start rule: it simulates the grasp and records the depth.
+  auto v = GraspSimulator(hand.model, hand.functional, cube).simulate(deep, g.q);
+  EXPECT_NE(v.failure, "penetration at start");
+  EXPECT_GT(v.simulated_seconds, 0.5);
+  EXPECT_EQ(v.start_penetration, r.start_penetration);
   // The deepest link, checked against the per-link computation at the outer state.
   Eigen::VectorXd outer, inner;
   closing_targets(hand.model, hand.functional, g.q, sim.options().open_fraction, sim.options().squeeze_fraction, outer, inner);
