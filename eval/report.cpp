@@ -220,8 +220,9 @@ ReportData summarize_report(const std::vector<ResultRecord>& records, const std:
     for (auto& r : records)
       if (r.method == m) hn.push_back(r.hand), on.push_back(r.object), sims.push_back(r.sim);
     st.success = summarize_success(hn, on, sims);
-    st.start_rule = summarize_success(hn, on, sims, SimOptions{}.filter_start_penetration);
-    st.deep_starts = size_t(std::count_if(sims.begin(), sims.end(), [](auto& x) { return x.start_penetration > SimOptions{}.filter_start_penetration; }));
+    const double rule = SimOptions{}.filter_start_penetration;
+    st.start_rule = summarize_success(hn, on, sims, rule);
+    st.deep_starts = size_t(std::count_if(sims.begin(), sims.end(), [&](auto& x) { return x.start_penetration > rule; }));
     st.displacement_all = displacement_quantiles(sims);
     std::vector<double> seen, unseen, seen_rule, unseen_rule;
     for (auto& h : d.hands) {
