@@ -114,13 +114,13 @@ baseline: build objects
 	$(RUN) report --results $(BASELINE_DIR)/synth_train.eval.json $(BASELINE_DIR)/synth_heldout.eval.json --out $(BASELINE_DIR)/report --title "Synthesiser baseline (before filtering)"
 
 # The checkpoint on every annotated hand x held-out object (issue #7), EVAL_N grasps per pair, simulated and
-# reported next to the synthesiser's held-out row when `make baseline` has run. Rows: funco (the paper's method),
-# funco_clear (each grasp moved just out of the object, generate --clear) and funco_refine (the synthesiser's whole
-# refinement, --refine); neither addition is the paper's method.
+# reported next to the synthesiser's held-out row when `make baseline` has run. Rows: funco (the paper's method);
+# EVAL_ROWS="funco funco_clear funco_refine" adds each grasp moved just out of the object (generate --clear) and the
+# synthesiser's whole refinement (--refine), neither the paper's method and both below it under its protocol.
 EVAL_N   ?= 100
 EVAL_DIR ?= out/model_eval
 CKPT     ?= models/checkpoints/funco_cpu.ckpt
-EVAL_ROWS ?= funco funco_clear funco_refine
+EVAL_ROWS ?= funco
 funco_clear_FLAGS  := --clear
 funco_refine_FLAGS := --refine
 model-eval: build objects
