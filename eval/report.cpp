@@ -199,6 +199,14 @@ std::vector<std::string> order_hands(std::vector<std::string> hands) {
   return hands;
 }
 
+// Mean of the per-hand rates of s over the hands of group g (NaN when none is present).
+static double group_mean(const SuccessSummary& s, HandGroup g) {
+  std::vector<double> rates;
+  for (auto& [h, rate] : s.per_hand)
+    if (hand_group(h) == g) rates.push_back(rate);
+  return mean_of(rates);
+}
+
 ReportData summarize_report(const std::vector<ResultRecord>& records, const std::string& title) {
   ReportData d;
   d.title = title;
@@ -224,7 +232,6 @@ ReportData summarize_report(const std::vector<ResultRecord>& records, const std:
     st.start_rule = summarize_success(hn, on, sims, rule);
     st.deep_starts = size_t(std::count_if(sims.begin(), sims.end(), [&](auto& x) { return x.start_penetration > rule; }));
     st.displacement_all = displacement_quantiles(sims);
-    std::vector<double> seen, unseen, seen_rule, unseen_rule;
     for (auto& h : d.hands) {
       std::vector<Pose> T;
       std::vector<Eigen::VectorXd> q;
@@ -236,13 +243,11 @@ ReportData summarize_report(const std::vector<ResultRecord>& records, const std:
       st.successes[h] = size_t(std::count_if(s.begin(), s.end(), [](auto& x) { return x.success; }));
       st.diversity[h] = diversity(T, q, s);
       st.displacement[h] = displacement_quantiles(s);
-      if (hand_group(h) == HandGroup::seen) seen.push_back(st.success.per_hand.at(h)), seen_rule.push_back(st.start_rule.per_hand.at(h));
-      if (hand_group(h) == HandGroup::unseen) unseen.push_back(st.success.per_hand.at(h)), unseen_rule.push_back(st.start_rule.per_hand.at(h));
     }
-    st.seen_mean = mean_of(seen);
-    st.unseen_mean = mean_of(unseen);
-    st.start_rule_seen_mean = mean_of(seen_rule);
-    st.start_rule_unseen_mean = mean_of(unseen_rule);
+    st.seen_mean = group_mean(st.success, HandGroup::seen);
+    st.unseen_mean = group_mean(st.success, HandGroup::unseen);
+    st.start_rule_seen_mean = group_mean(st.start_rule, HandGroup::seen);
+    st.start_rule_unseen_mean = group_mean(st.start_rule, HandGroup::unseen);
     d.stats.push_back(std::move(st));
   }
   return d;
