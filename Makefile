@@ -121,13 +121,16 @@ EVAL_N   ?= 100
 EVAL_DIR ?= out/model_eval
 CKPT     ?= models/checkpoints/funco_cpu.ckpt
 EVAL_ROWS ?= funco
+# Checkpoint selection without the test objects: EVAL_SPLIT=train EVAL_OBJECTS="..." (docs/model.md, session 10).
+EVAL_SPLIT   ?= validate
+EVAL_OBJECTS ?=
 funco_clear_FLAGS  := --clear
 funco_refine_FLAGS := --refine
 model-eval: build objects
 	@mkdir -p $(EVAL_DIR)
-	$(foreach r,$(EVAL_ROWS),$(RUN) generate --hands all --split validate --n $(EVAL_N) --ckpt $(CKPT) --method funco-cpu $($(r)_FLAGS) --out $(EVAL_DIR)/$(r).csv && \
+	$(foreach r,$(EVAL_ROWS),$(RUN) generate --hands all --split $(EVAL_SPLIT) $(if $(EVAL_OBJECTS),--objects $(EVAL_OBJECTS),) --n $(EVAL_N) --ckpt $(CKPT) --method funco-cpu $($(r)_FLAGS) --out $(EVAL_DIR)/$(r).csv && \
 	  $(RUN) eval --grasps $(EVAL_DIR)/$(r).csv --out $(EVAL_DIR)/$(r).eval.json && ) true
-	$(RUN) report --results $(foreach r,$(EVAL_ROWS),$(EVAL_DIR)/$(r).eval.json) $(wildcard $(BASELINE_DIR)/synth_heldout.eval.json) --out $(EVAL_DIR)/report --renders 6 --title "FunCo (cpu checkpoint) on the held-out objects"
+	$(RUN) report --results $(foreach r,$(EVAL_ROWS),$(EVAL_DIR)/$(r).eval.json) $(if $(filter validate,$(EVAL_SPLIT)),$(wildcard $(BASELINE_DIR)/synth_heldout.eval.json),) --out $(EVAL_DIR)/report --renders 6 --title "FunCo (cpu checkpoint) on the $(if $(filter validate,$(EVAL_SPLIT)),held-out,$(EVAL_SPLIT)) objects"
 
 # make report RESULTS="a.eval.json b.eval.json" [REPORT=out/report]
 RESULTS ?=
