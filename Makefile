@@ -6,7 +6,7 @@ DATA  ?=
 CACHE ?= cache
 RUN   := $(FUNCO) --cache $(CACHE) $(if $(DATA),--data $(DATA),)
 
-.PHONY: all deps configure build test demo hands objects vqvae grasps heldout grasps-stats baseline model-eval train generate targets eval report bench clean
+.PHONY: all deps configure build test demo hands objects vqvae grasps heldout grasps-stats grasps-robust baseline model-eval train generate targets eval report bench clean
 
 all: build
 
@@ -58,6 +58,22 @@ heldout: build objects
 
 grasps-stats: build
 	$(RUN) grasps --stats --file $(GRASP_SET)
+
+# The robust training set: the grasps of GRASP_SET that also hold with the wrist moved ROBUST_WRIST in ROBUST_TRIALS
+# random directions (docs/model.md, session 11: 45 % of them; they hold at 83 % under a fresh 2 mm move, the whole
+# set at 67 %). One committed file per seen hand, because the simulation takes about 3 h on two cores: the target
+# makes only the hands whose file is missing (delete ROBUST_DIR after changing GRASP_SET), then merges them into
+# ROBUST_SET for `make train TRAIN_GRASPS=$(ROBUST_SET)`.
+ROBUST_WRIST  ?= 0.002
+ROBUST_TRIALS ?= 2
+ROBUST_DIR    ?= datasets/synthesised/robust
+ROBUST_SET    ?= out/train_robust.fgs
+SEEN_HANDS    := allegro barrett shadowhand
+ROBUST_PARTS  := $(SEEN_HANDS:%=$(ROBUST_DIR)/%.fgs)
+$(ROBUST_PARTS): $(ROBUST_DIR)/%.fgs: | $(GRASP_SET) build objects
+	$(RUN) grasps --filter $(GRASP_SET) --hands $* --robust-wrist $(ROBUST_WRIST) --robust-trials $(ROBUST_TRIALS) --out $@
+grasps-robust: $(ROBUST_PARTS)
+	$(RUN) grasps --merge $(subst $() ,$(comma),$(ROBUST_PARTS)) --out $(ROBUST_SET)
 
 # Trains the `cpu` model (one engine thread: see docs/model.md) from scratch on the training set plus the held-out
 # grasps (the validation loss), keeping every epoch's weights (DIR/epoch_NNN.ckpt, for `make model-eval CKPT=...`

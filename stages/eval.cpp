@@ -1,9 +1,11 @@
 #include "stages/eval.hpp"
 
+#include <cmath>
 #include <map>
 
 #include "datasets/grasps/text_io.hpp"
 #include "eval/metrics.hpp"
+#include "eval/perturb.hpp"
 #include "eval/simulator.hpp"
 #include "pipeline/core/cache.hpp"
 #include "pipeline/core/io.hpp"
@@ -37,8 +39,10 @@ nlohmann::json result_json(const grasps::GraspRecord& g, const eval::SimResult& 
 }  // namespace
 
 EvalStageResult run_eval_stage(const fs::path& cache_root, const fs::path& data_dir, const fs::path& grasp_file,
-                               bool filter_mode, int jobs, bool force) {
-  auto records = read_hand_grasps(grasp_file, data_dir);
+                               bool filter_mode, int jobs, bool force, double perturb_wrist_m) {
+  if (!std::isfinite(perturb_wrist_m) || perturb_wrist_m < 0)
+    throw InputError(grasp_file.string() + ": wrist perturbation must be a finite distance >= 0");
+  auto records = eval::perturb_wrists(read_hand_grasps(grasp_file, data_dir), perturb_wrist_m);
   if (records.empty()) throw InputError(grasp_file.string() + ": no grasps");
   // Key: everything the simulation depends on, cheap to compute before simulating.
   eval::SimOptions opt;
@@ -49,9 +53,11 @@ EvalStageResult run_eval_stage(const fs::path& cache_root, const fs::path& data_
     if (!key["hands"].contains(r.hand)) key["hands"][r.hand] = hand_key(data_dir, r.hand);
     if (!key["objects"].contains(r.object)) key["objects"][r.object] = object_key(data_dir, r.object);
   }
+  if (perturb_wrist_m > 0) key["perturb_wrist_m"] = perturb_wrist_m;  // absent at 0: earlier results stay fresh
   StageCache cache(cache_root, "eval", kStageVersion);
   std::string item = grasp_file.stem().string() + "." + key["grasps"].get<std::string>().substr(0, 8) +
-                     (filter_mode ? ".filter" : ".validate");
+                     (filter_mode ? ".filter" : ".validate") +
+                     (perturb_wrist_m > 0 ? ".wrist" + std::to_string(perturb_wrist_m) : "");
   fs::path out = cache.path(item, ".json");
   if (!force && cache.fresh(item, key)) {
     auto doc = nlohmann::json::parse(read_file(out), nullptr, false);
@@ -65,7 +71,8 @@ EvalStageResult run_eval_stage(const fs::path& cache_root, const fs::path& data_
   auto summary = eval::summarize_success(hand_of, object_of, results);
   auto strict = eval::summarize_success(hand_of, object_of, results, opt.filter_start_penetration);
   nlohmann::json doc = {{"grasps", grasp_file.string()}, {"mode", filter_mode ? "filter" : "validate"},
-                        {"count", records.size()}, {"mean_success_over_hands", summary.mean_over_hands},
+                        {"count", records.size()}, {"perturb_wrist_m", perturb_wrist_m},
+                        {"mean_success_over_hands", summary.mean_over_hands},
                         {"start_rule_m", opt.filter_start_penetration},
                         {"mean_success_over_hands_start_rule", strict.mean_over_hands},
                         {"per_hand", nlohmann::json::object()}, {"per_hand_object", nlohmann::json::array()},

@@ -1,12 +1,14 @@
 #include "stages/grasps.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <map>
 
 #include "datasets/grasps/text_io.hpp"
 #include "datasets/object/split.hpp"
 #include "eval/metrics.hpp"
+#include "eval/perturb.hpp"
 #include "datasets/hand/hand_registry.hpp"
 #include "datasets/object/object_cache.hpp"
 #include "pipeline/core/cache.hpp"
@@ -31,11 +33,26 @@ static eval::SimOptions filter_options() {
 
 std::vector<grasps::GraspRecord> filter_grasps(const fs::path& cache_root, const fs::path& data_dir,
                                                const std::vector<grasps::GraspRecord>& records, const std::string& where,
-                                               int jobs, std::vector<eval::SimResult>* results) {
+                                               int jobs, std::vector<eval::SimResult>* results, const RobustMargin& margin) {
+  if (!std::isfinite(margin.wrist_m) || margin.wrist_m < 0 || margin.trials < 1)
+    throw InputError(where + ": robust margin needs a finite wrist distance >= 0 and trials >= 1");
   auto r = simulate_records(cache_root, data_dir, records, where, filter_options(), jobs);
+  std::vector<char> holds(records.size());
+  for (size_t i = 0; i < records.size(); ++i) holds[i] = r[i].success;
+  for (int t = 1; margin.wrist_m > 0 && t <= margin.trials; ++t) {
+    auto moved = eval::perturb_wrists(records, margin.wrist_m, uint64_t(t));
+    std::vector<grasps::GraspRecord> probes;
+    std::vector<size_t> index;
+    for (size_t i = 0; i < records.size(); ++i)
+      if (holds[i]) probes.push_back(std::move(moved[i])), index.push_back(i);
+    auto pr = simulate_records(cache_root, data_dir, probes, where + " (robust trial " + std::to_string(t) + ")",
+                               filter_options(), jobs);
+    for (size_t k = 0; k < probes.size(); ++k)
+      if (!pr[k].success) holds[index[k]] = 0;
+  }
   std::vector<grasps::GraspRecord> kept;
   for (size_t i = 0; i < records.size(); ++i)
-    if (r[i].success) kept.push_back(records[i]);
+    if (holds[i]) kept.push_back(records[i]);
   if (results) *results = std::move(r);
   return kept;
 }

@@ -65,10 +65,20 @@ std::vector<grasps::GraspRecord> synthesize_candidates(const std::filesystem::pa
                                                        const std::filesystem::path& data_dir,
                                                        const GraspsStageOptions& opt, int n);
 
-// Survivors of the filter-mode simulation, in input order; `results` (optional) gets every result.
+// A robustness margin for the filter: a grasp is kept only when it also holds with its wrist moved `wrist_m` in
+// `trials` random directions (trial t: eval::perturb_wrists(records, wrist_m, t), directions drawn per input index).
+// Many single-pass survivors are marginal (docs/model.md, session 10: 91 % hold again, 68 % with the wrist 2 mm off).
+struct RobustMargin {
+  double wrist_m = 0;  // 0: the plain filter
+  int trials = 2;
+};
+
+// Survivors of the filter-mode simulation, in input order; `results` (optional) gets every result of the records as
+// they are (the margin's trials run only on their survivors).
 std::vector<grasps::GraspRecord> filter_grasps(const std::filesystem::path& cache_root, const std::filesystem::path& data_dir,
                                                const std::vector<grasps::GraspRecord>& records, const std::string& where,
-                                               int jobs, std::vector<eval::SimResult>* results = nullptr);
+                                               int jobs, std::vector<eval::SimResult>* results = nullptr,
+                                               const RobustMargin& margin = {});
 
 // Counts per hand, per split and per object, and diversity per hand (eval/metrics.hpp definition).
 nlohmann::json grasp_set_stats(const std::filesystem::path& data_dir, const std::vector<grasps::GraspRecord>& records);

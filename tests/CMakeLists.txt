@@ -49,7 +49,12 @@ add_test(NAME cli.eval_grasp_file COMMAND bash -c
    grep -q '^parametric,shape+box,approach-seed,1,' $d/r.csv;\
    $f --cache ${cli_cache} eval --grasps $d/g.csv --out $d/r.json | grep -q '(cached)';\
    grep -q '\"links_in_contact\"' $d/r.json;\
+   $f --cache ${cli_cache} --json eval --grasps $d/g.csv --perturb-wrist 0.3 | grep -q '\"mean_success_over_hands\":0.0';\
+   $f --cache ${cli_cache} --json grasps --filter $d/g.csv --out $d/kept.fgs | grep -q '\"survivors\":1';\
+   $f --cache ${cli_cache} --json grasps --filter $d/g.csv --robust-wrist 0.3 --out $d/none.csv | grep -q '\"survivors\":0';\
+   $f --cache ${cli_cache} --json grasps --filter $d/kept.fgs --hands allegro --out $d/none.csv | grep -q '\"grasps\":0';\
    $f --cache ${cli_cache} report --results $d/r.json --out $d/report >/dev/null;\
    grep -q '| approach-seed | 100.0 | 100.0 |' $d/report/report.md; test -s $d/report/report.html")
 funco_cli_test(eval_needs_input 2 "give --grasps FILE or --demo" eval)
+funco_cli_test(robust_needs_filter 2 "--robust-wrist needs --filter" grasps --build --robust-wrist 0.002)
 funco_cli_test(generate_needs_hand 2 "give --hand" generate --n 2)

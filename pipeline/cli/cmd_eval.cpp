@@ -40,8 +40,9 @@ nlohmann::json to_json(const eval::SimResult& r) {
 }
 
 // Prints the stage's result document; --out writes it as JSON (.json) or per-grasp CSV (any other name).
-void eval_file(const Globals& g, const std::string& file, bool filter, const std::string& out_file, bool force) {
-  auto [doc, rebuilt] = run_eval_stage(g.cache_dir(), g.optional_data_dir(), file, filter, g.jobs, force);
+void eval_file(const Globals& g, const std::string& file, bool filter, const std::string& out_file, bool force,
+               double perturb_wrist) {
+  auto [doc, rebuilt] = run_eval_stage(g.cache_dir(), g.optional_data_dir(), file, filter, g.jobs, force, perturb_wrist);
   std::ostringstream text;
   for (auto& [hand, v] : doc["per_hand"].items()) {
     char line[200];
@@ -78,18 +79,22 @@ Registrar reg("eval", "simulate grasps with the D(R,O) protocol (Simbody): --gra
               [](CLI::App& sub, Globals& g) {
   static std::string hand = "parametric", shape = "box", file, mode = "validate", out_csv, save;
   static bool demo = false, filter = false, force = false;
+  static double perturb_wrist = 0;
   sub.add_option("--grasps", file, "grasp file (.csv, .jsonl, .fgs, D(R,O) .pt; docs/formats.md)");
   sub.add_option("--mode", mode, "validate | filter (filter also needs |final position| <= 5 cm)")
       ->check(CLI::IsMember({"validate", "filter"}));
   sub.add_option("--out", out_csv, "write per-grasp results: .json (the full result document) or CSV");
   sub.add_flag("--force", force, "simulate again even when the cached results are fresh");
+  sub.add_option("--perturb-wrist", perturb_wrist,
+                 "robustness probe: move every wrist this far (m) in a seeded random direction before simulating")
+      ->check(CLI::NonNegativeNumber);
   sub.add_option("--hand", hand, "with --demo: hand name (registered) or 'parametric'");
   sub.add_option("--shape", shape, "with --demo: box | sphere | cylinder, or an object of the split (ycb+lemon)");
   sub.add_flag("--demo", demo, "simulate one grasp constructed by the approach seed");
   sub.add_flag("--filter", filter, "same as --mode filter");
   sub.add_option("--save", save, "with --demo: also write the constructed grasp as a grasp file");
   sub.callback([&g] {
-    if (!file.empty()) return eval_file(g, file, filter || mode == "filter", out_csv, force);
+    if (!file.empty()) return eval_file(g, file, filter || mode == "filter", out_csv, force, perturb_wrist);
     if (!demo) throw InputError("eval: give --grasps FILE or --demo");
     auto data = hand == "parametric" ? std::filesystem::path() : g.data_dir();
     auto h = load_hand(data, hand);

@@ -2,7 +2,9 @@
 //   --build: synthesise + filter per hand x object (resumable stage), --out writes the assembled set (.fgs with a
 //            manifest: generator version, seeds, per-pair candidate and survivor counts);
 //   --filter FILE --out F: filter any grasp file (e.g. a D(R,O) cmap_dataset.pt) with the simulator;
+//            --robust-wrist M keeps only grasps that also hold with the wrist moved M metres;
 //   --stats [--file F]: per hand, split and object counts and diversity (default: the committed set).
+#include <algorithm>
 #include <cstdio>
 #include <sstream>
 
@@ -26,12 +28,24 @@ std::string stats_text(const nlohmann::json& s) {
   return t.str();
 }
 
+// The records of the given hands and objects (an empty list selects all), in file order: a large file is
+// filtered in parts (the Makefile's robust set, one hand at a time).
+std::vector<grasps::GraspRecord> select_records(std::vector<grasps::GraspRecord> records, const std::vector<std::string>& hands,
+                                                const std::vector<std::string>& objects) {
+  auto listed = [](const std::vector<std::string>& names, const std::string& n) {
+    return names.empty() || std::find(names.begin(), names.end(), n) != names.end();
+  };
+  std::erase_if(records, [&](const grasps::GraspRecord& r) { return !listed(hands, r.hand) || !listed(objects, r.object); });
+  return records;
+}
+
 Registrar grasps_cmd("grasps", "training grasp set: synthesise + filter (--build), --filter a file, --stats", [](CLI::App& sub, Globals& g) {
   static GraspsStageOptions opt;
   static bool build = false, stats = false, no_resume = false;
   static int candidates = 0;
   static std::string file, filter_file, out, method;
   static std::vector<std::string> hand_targets, merge;
+  static RobustMargin margin;
   sub.add_flag("--build", build, "synthesise and filter grasps per hand x object (resumes where it stopped)");
   sub.add_flag("--stats", stats, "counts per hand, split and object, and diversity");
   sub.add_option("--candidates", candidates, "write N unfiltered candidates per hand x object to --out (the synthesiser baseline)");
@@ -39,9 +53,13 @@ Registrar grasps_cmd("grasps", "training grasp set: synthesise + filter (--build
   sub.add_option("--merge", merge, "concatenate these grasp files into --out (e.g. a training set and held-out grasps)")->delimiter(',');
   sub.add_option("--file", file, "grasp file for --stats (default: the committed set)");
   sub.add_option("--filter", filter_file, "grasp file to filter with the simulator (.csv/.jsonl/.fgs/.pt)");
+  sub.add_option("--robust-wrist", margin.wrist_m, "with --filter: keep a grasp only if it also holds with the wrist moved M metres (0: off)")
+      ->check(CLI::NonNegativeNumber);
+  sub.add_option("--robust-trials", margin.trials, "with --robust-wrist: random directions a grasp must hold in")
+      ->check(CLI::PositiveNumber);
   sub.add_option("--out", out, "output grasp file (.fgs/.csv/.jsonl)");
-  sub.add_option("--hands", opt.hands, "hands (default: allegro barrett shadowhand)")->delimiter(',');
-  sub.add_option("--objects", opt.objects, "objects (default: every present object of --split)")->delimiter(',');
+  sub.add_option("--hands", opt.hands, "hands (default: allegro barrett shadowhand; with --filter: only these hands' records)")->delimiter(',');
+  sub.add_option("--objects", opt.objects, "objects (default: every present object of --split; with --filter: only these)")->delimiter(',');
   sub.add_option("--split", opt.split, "object split for the default objects")->check(CLI::IsMember({"train", "validate"}));
   sub.add_option("--target", opt.target, "filtered grasps per hand x object");
   sub.add_option("--hand-target", hand_targets, "per-hand target, HAND=N (repeatable)");
@@ -55,6 +73,7 @@ Registrar grasps_cmd("grasps", "training grasp set: synthesise + filter (--build
     if (int(build) + int(stats) + int(!filter_file.empty()) + int(candidates > 0) + int(!merge.empty()) != 1)
       throw InputError("grasps: give exactly one of --build, --candidates N, --filter FILE, --merge FILES, --stats");
     if (opt.hands.size() == 1 && opt.hands[0] == "all") opt.hands = registered_hands();
+    if (margin.wrist_m > 0 && filter_file.empty()) throw InputError("grasps: --robust-wrist needs --filter FILE");
     opt.jobs = g.jobs;
     if (stats) {
       std::filesystem::path f = file.empty() ? default_grasp_set() : std::filesystem::path(file);
@@ -96,10 +115,21 @@ Registrar grasps_cmd("grasps", "training grasp set: synthesise + filter (--build
     }
     if (!filter_file.empty()) {
       if (out.empty()) throw InputError("grasps --filter: --out FILE is required");
-      auto records = read_hand_grasps(filter_file, g.data_dir());
-      auto kept = filter_grasps(g.cache_dir(), g.data_dir(), records, filter_file, g.jobs);
-      write_hand_grasps(out, kept, g.optional_data_dir());
-      nlohmann::json j = {{"input", filter_file}, {"grasps", records.size()}, {"survivors", kept.size()}, {"out", out}};
+      auto records = select_records(read_hand_grasps(filter_file, g.data_dir()), opt.hands, opt.objects);
+      auto kept = filter_grasps(g.cache_dir(), g.data_dir(), records, filter_file, g.jobs, nullptr, margin);
+      nlohmann::json j = {{"input", filter_file}, {"hands", opt.hands}, {"objects", opt.objects}, {"grasps", records.size()},
+                          {"survivors", kept.size()}, {"robust_wrist_m", margin.wrist_m},
+                          {"robust_trials", margin.wrist_m > 0 ? margin.trials : 0}};
+      if (std::filesystem::path(out).extension() == ".fgs") {  // the manifest says how the set was made
+        grasps::GraspSetManifest m;
+        m.generator = "funco grasps --filter";
+        m.generator_version = "simulator " + std::to_string(eval::kSimulatorVersion);
+        m.extra = j;
+        grasps::write_grasp_set(out, kept, m);
+      } else {
+        write_hand_grasps(out, kept, g.optional_data_dir());
+      }
+      j["out"] = out;
       emit(g, j, std::to_string(kept.size()) + " of " + std::to_string(records.size()) + " grasps survive the filter -> " + out + "\n");
       return;
     }

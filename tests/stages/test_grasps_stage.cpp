@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include "datasets/grasps/grasp_set.hpp"
+#include "eval/perturb.hpp"
 #include "pipeline/core/io.hpp"
 #include "pipeline/core/paths.hpp"
 #include "stages/grasps.hpp"
@@ -121,4 +122,39 @@ TEST(GraspsStage, BadOptionsAreInputErrors) {
   auto o = box_options(1);
   o.round = 0;
   test::expect_input_error([&] { run_grasps_stage(make_temp_dir("grasps_bad"), {}, o); }, {"--round"});
+}
+
+// The robust filter keeps the plain survivors that also hold in every trial of eval::perturb_wrists (directions by
+// input index); a margin that moves the hand off the object keeps nothing; bad margins are input errors.
+TEST(GraspsStage, RobustFilterKeepsSurvivorsThatHoldWithTheWristMoved) {
+  fs::path cache = make_temp_dir("grasps_robust");
+  auto candidates = synthesize_candidates(cache, {}, box_options(1), 12);
+  ASSERT_EQ(candidates.size(), 12u);
+  auto plain = filter_grasps(cache, {}, candidates, "candidates", 0);
+  ASSERT_GE(plain.size(), 1u) << "the parametric hand should hold the box at least once in 12";
+
+  const RobustMargin margin{0.001, 2};  // measured: 3 plain survivors, 1 robust
+  auto robust = filter_grasps(cache, {}, candidates, "candidates", 0, nullptr, margin);
+  std::vector<char> holds(candidates.size());
+  std::vector<eval::SimResult> as_is;
+  filter_grasps(cache, {}, candidates, "candidates", 0, &as_is);
+  for (size_t i = 0; i < candidates.size(); ++i) holds[i] = as_is[i].success;
+  for (int t = 1; t <= margin.trials; ++t) {
+    std::vector<eval::SimResult> moved;
+    filter_grasps(cache, {}, eval::perturb_wrists(candidates, margin.wrist_m, t), "moved", 0, &moved);
+    for (size_t i = 0; i < candidates.size(); ++i) holds[i] = holds[i] && moved[i].success;
+  }
+  std::vector<int64_t> expected, got;
+  for (size_t i = 0; i < candidates.size(); ++i)
+    if (holds[i]) expected.push_back(candidates[i].seed.value());
+  for (const auto& r : robust) got.push_back(r.seed.value());
+  EXPECT_EQ(got, expected);
+  EXPECT_LE(robust.size(), plain.size());
+
+  EXPECT_TRUE(filter_grasps(cache, {}, candidates, "candidates", 0, nullptr, {0.3, 1}).empty());
+  test::expect_input_error([&] { filter_grasps(cache, {}, candidates, "candidates", 0, nullptr, {-0.001, 1}); },
+                           {"candidates", "robust"});
+  test::expect_input_error([&] { filter_grasps(cache, {}, candidates, "candidates", 0, nullptr, {0.001, 0}); },
+                           {"candidates", "trials"});
+  fs::remove_all(cache);
 }

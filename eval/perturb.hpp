@@ -1,0 +1,16 @@
+#pragma once
+// Robustness probes: the same grasps with the wrist moved a fixed distance in a random direction. Simulating them
+// measures how marginal a grasp set is (docs/model.md, session 10: the training grasps hold at 91 % as they are and at
+// 68 % moved 2 mm).
+#include <cstdint>
+#include <vector>
+
+#include "datasets/grasps/record.hpp"
+
+namespace funco::eval {
+
+// Record i moves by `metres` along a direction uniform on the sphere, drawn from (seed, i) alone: the same file and
+// seed give the same probes. Rotation and joints are unchanged; metres = 0 returns the records as they are.
+std::vector<grasps::GraspRecord> perturb_wrists(std::vector<grasps::GraspRecord> records, double metres, uint64_t seed = 1);
+
+}  // namespace funco::eval
