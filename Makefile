@@ -62,8 +62,9 @@ grasps-stats: build
 # The robust training set: the grasps of GRASP_SET that also hold with the wrist moved ROBUST_WRIST in ROBUST_TRIALS
 # random directions (docs/model.md, session 11: 45 % of them; they hold at 83 % under a fresh 2 mm move, the whole
 # set at 67 %). One committed file per seen hand, because the simulation takes about 3 h on two cores: the target
-# makes only the hands whose file is missing (delete ROBUST_DIR after changing GRASP_SET), then merges them into
-# ROBUST_SET for `make train TRAIN_GRASPS=$(ROBUST_SET)`.
+# makes only the hands whose file is missing (delete ROBUST_DIR after changing GRASP_SET), each resuming from its
+# committed HAND.partial.fgs when a run was stopped, then merges them into ROBUST_SET for
+# `make train TRAIN_GRASPS=$(ROBUST_SET)`.
 ROBUST_WRIST  ?= 0.002
 ROBUST_TRIALS ?= 2
 ROBUST_DIR    ?= datasets/synthesised/robust

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 #include <map>
+#include <set>
 
 #include "datasets/grasps/text_io.hpp"
 #include "datasets/object/split.hpp"
@@ -55,6 +56,72 @@ std::vector<grasps::GraspRecord> filter_grasps(const fs::path& cache_root, const
     if (holds[i]) kept.push_back(records[i]);
   if (results) *results = std::move(r);
   return kept;
+}
+
+static fs::path partial_path(const fs::path& out) { return out.parent_path() / (out.stem().string() + ".partial.fgs"); }
+
+nlohmann::json filter_grasp_file(const fs::path& cache_root, const fs::path& data_dir, const fs::path& file,
+                                 const std::vector<std::string>& hands, const std::vector<std::string>& objects,
+                                 const RobustMargin& margin, const fs::path& out, int jobs) {
+  auto listed = [](const std::vector<std::string>& names, const std::string& n) {
+    return names.empty() || std::find(names.begin(), names.end(), n) != names.end();
+  };
+  std::vector<std::string> order;  // "hand/object", first appearance
+  std::map<std::string, std::vector<grasps::GraspRecord>> pairs;
+  size_t selected = 0;
+  for (auto& r : read_hand_grasps(file, data_dir)) {
+    if (!listed(hands, r.hand) || !listed(objects, r.object)) continue;
+    const std::string pair = r.hand + "/" + r.object;
+    if (!pairs.count(pair)) order.push_back(pair);
+    pairs[pair].push_back(std::move(r));
+    ++selected;
+  }
+  const nlohmann::json key = {{"input_hash", hex64(hash_file(file))}, {"hands", hands},
+                              {"objects", objects}, {"robust_wrist_m", margin.wrist_m},
+                              {"robust_trials", margin.wrist_m > 0 ? margin.trials : 0},
+                              {"simulator", eval::kSimulatorVersion}};
+  auto manifest = [&](const nlohmann::json& extra) {
+    grasps::GraspSetManifest m;
+    m.generator = "funco grasps --filter";
+    m.generator_version = "simulator " + std::to_string(eval::kSimulatorVersion);
+    m.extra = extra;
+    return m;
+  };
+
+  // Resume: a partial file for this very key holds the survivors of its finished pairs (a prefix of `order`).
+  const fs::path partial = partial_path(out);
+  std::vector<grasps::GraspRecord> kept;
+  std::set<std::string> done;
+  if (fs::exists(partial)) {
+    try {
+      auto set = grasps::read_grasp_set(partial);
+      if (set.manifest.extra.value("key", nlohmann::json()) == key) {
+        kept = std::move(set.records);
+        done = set.manifest.extra.at("done").get<std::set<std::string>>();
+      }
+    } catch (const std::exception&) {  // damaged: start again
+      kept.clear(), done.clear();
+    }
+  }
+  const size_t resumed = done.size();
+  for (const auto& pair : order) {
+    if (done.count(pair)) continue;
+    auto k = filter_grasps(cache_root, data_dir, pairs[pair], file.string(), jobs, nullptr, margin);
+    kept.insert(kept.end(), k.begin(), k.end());
+    done.insert(pair);
+    grasps::write_grasp_set(partial, kept, manifest({{"key", key}, {"done", done}}));
+  }
+  nlohmann::json summary = key;
+  summary["input"] = file.string();
+  summary["grasps"] = selected, summary["survivors"] = kept.size(), summary["pairs"] = order.size();
+  summary["resumed_pairs"] = resumed;
+  if (out.extension() == ".fgs")
+    grasps::write_grasp_set(out, kept, manifest(summary));
+  else
+    write_hand_grasps(out, kept, data_dir);
+  fs::remove(partial);
+  summary["out"] = out.string();
+  return summary;
 }
 
 namespace {

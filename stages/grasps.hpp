@@ -80,6 +80,16 @@ std::vector<grasps::GraspRecord> filter_grasps(const std::filesystem::path& cach
                                                int jobs, std::vector<eval::SimResult>* results = nullptr,
                                                const RobustMargin& margin = {});
 
+// `funco grasps --filter`: the records of `file` (only `hands` / `objects` when given) through filter_grasps, one
+// hand x object pair at a time in order of first appearance (each pair's survivors in file order), written to `out`
+// (.fgs: with a manifest of the input's hash and the margin). After every pair the survivors so far and the finished
+// pairs go to `<out stem>.partial.fgs`, and a run with the same input, selection and margin resumes from it: a filter
+// of hours (`make grasps-robust`) can be stopped and continued, on another machine too. Returns the summary.
+nlohmann::json filter_grasp_file(const std::filesystem::path& cache_root, const std::filesystem::path& data_dir,
+                                 const std::filesystem::path& file, const std::vector<std::string>& hands,
+                                 const std::vector<std::string>& objects, const RobustMargin& margin,
+                                 const std::filesystem::path& out, int jobs);
+
 // Counts per hand, per split and per object, and diversity per hand (eval/metrics.hpp definition).
 nlohmann::json grasp_set_stats(const std::filesystem::path& data_dir, const std::vector<grasps::GraspRecord>& records);
 

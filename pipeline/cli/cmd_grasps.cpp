@@ -2,9 +2,8 @@
 //   --build: synthesise + filter per hand x object (resumable stage), --out writes the assembled set (.fgs with a
 //            manifest: generator version, seeds, per-pair candidate and survivor counts);
 //   --filter FILE --out F: filter any grasp file (e.g. a D(R,O) cmap_dataset.pt) with the simulator;
-//            --robust-wrist M keeps only grasps that also hold with the wrist moved M metres;
+//            --robust-wrist M keeps only grasps that also hold with the wrist moved M metres (resumable);
 //   --stats [--file F]: per hand, split and object counts and diversity (default: the committed set).
-#include <algorithm>
 #include <cstdio>
 #include <sstream>
 
@@ -26,17 +25,6 @@ std::string stats_text(const nlohmann::json& s) {
       << " per object), splits " << h["per_split"].dump() << ", diversity " << h["diversity"].dump() << "\n";
   }
   return t.str();
-}
-
-// The records of the given hands and objects (an empty list selects all), in file order: a large file is
-// filtered in parts (the Makefile's robust set, one hand at a time).
-std::vector<grasps::GraspRecord> select_records(std::vector<grasps::GraspRecord> records, const std::vector<std::string>& hands,
-                                                const std::vector<std::string>& objects) {
-  auto listed = [](const std::vector<std::string>& names, const std::string& n) {
-    return names.empty() || std::find(names.begin(), names.end(), n) != names.end();
-  };
-  std::erase_if(records, [&](const grasps::GraspRecord& r) { return !listed(hands, r.hand) || !listed(objects, r.object); });
-  return records;
 }
 
 Registrar grasps_cmd("grasps", "training grasp set: synthesise + filter (--build), --filter a file, --stats", [](CLI::App& sub, Globals& g) {
@@ -115,22 +103,8 @@ Registrar grasps_cmd("grasps", "training grasp set: synthesise + filter (--build
     }
     if (!filter_file.empty()) {
       if (out.empty()) throw InputError("grasps --filter: --out FILE is required");
-      auto records = select_records(read_hand_grasps(filter_file, g.data_dir()), opt.hands, opt.objects);
-      auto kept = filter_grasps(g.cache_dir(), g.data_dir(), records, filter_file, g.jobs, nullptr, margin);
-      nlohmann::json j = {{"input", filter_file}, {"hands", opt.hands}, {"objects", opt.objects}, {"grasps", records.size()},
-                          {"survivors", kept.size()}, {"robust_wrist_m", margin.wrist_m},
-                          {"robust_trials", margin.wrist_m > 0 ? margin.trials : 0}};
-      if (std::filesystem::path(out).extension() == ".fgs") {  // the manifest says how the set was made
-        grasps::GraspSetManifest m;
-        m.generator = "funco grasps --filter";
-        m.generator_version = "simulator " + std::to_string(eval::kSimulatorVersion);
-        m.extra = j;
-        grasps::write_grasp_set(out, kept, m);
-      } else {
-        write_hand_grasps(out, kept, g.optional_data_dir());
-      }
-      j["out"] = out;
-      emit(g, j, std::to_string(kept.size()) + " of " + std::to_string(records.size()) + " grasps survive the filter -> " + out + "\n");
+      auto j = filter_grasp_file(g.cache_dir(), g.optional_data_dir(), filter_file, opt.hands, opt.objects, margin, out, g.jobs);
+      emit(g, j, j["survivors"].dump() + " of " + j["grasps"].dump() + " grasps survive the filter -> " + out + "\n");
       return;
     }
     for (const auto& ht : hand_targets) {

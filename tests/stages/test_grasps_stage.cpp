@@ -158,3 +158,52 @@ TEST(GraspsStage, RobustFilterKeepsSurvivorsThatHoldWithTheWristMoved) {
                            {"candidates", "trials"});
   fs::remove_all(cache);
 }
+
+// A file filter runs pair by pair and resumes from the partial file of an interrupted run with the same key: its
+// finished pairs are taken as they are (tagged here to tell), the rest simulated; a partial with another key or a
+// damaged one is ignored, and the partial is gone once the output is written.
+TEST(GraspsStage, FileFilterResumesFromAPartialFileWithTheSameKey) {
+  fs::path dir = make_temp_dir("grasps_filter_file");
+  auto opt = box_options(1);
+  opt.objects = {"shape+box", "shape+sphere"};
+  auto candidates = synthesize_candidates(dir, {}, opt, 6);
+  grasps::write_grasp_set(dir / "in.fgs", candidates, {});
+  const RobustMargin margin;  // the plain filter: resumption does not depend on the margin
+  const fs::path out = dir / "kept.fgs", partial = dir / "kept.partial.fgs";
+
+  auto whole = filter_grasp_file(dir, {}, dir / "in.fgs", {}, {}, margin, out, 0);
+  EXPECT_EQ(whole["grasps"], 12);
+  EXPECT_EQ(whole["pairs"], 2);
+  EXPECT_EQ(whole["resumed_pairs"], 0);
+  EXPECT_FALSE(fs::exists(partial));
+  auto expected = grasps::read_grasp_set(out).records;
+  ASSERT_EQ(whole["survivors"], expected.size());
+
+  // An interrupted run: the box pair finished (its survivors tagged), the sphere pair not.
+  nlohmann::json key = whole;
+  for (auto f : {"input", "grasps", "survivors", "pairs", "resumed_pairs", "out"}) key.erase(f);
+  std::vector<grasps::GraspRecord> box;
+  for (auto r : expected)
+    if (r.object == "shape+box") r.method = "from-partial", box.push_back(r);
+  ASSERT_FALSE(box.empty()) << "the parametric hand should hold the box at least once in 6";
+  grasps::GraspSetManifest m;
+  m.extra = {{"key", key}, {"done", {"parametric/shape+box"}}};
+  grasps::write_grasp_set(partial, box, m);
+  auto resumed = filter_grasp_file(dir, {}, dir / "in.fgs", {}, {}, margin, out, 0);
+  EXPECT_EQ(resumed["resumed_pairs"], 1);
+  auto got = grasps::read_grasp_set(out).records;
+  ASSERT_EQ(got.size(), expected.size());
+  for (size_t i = 0; i < got.size(); ++i) {
+    EXPECT_EQ(got[i].seed, expected[i].seed);
+    EXPECT_EQ(got[i].method, got[i].object == "shape+box" ? "from-partial" : expected[i].method);
+  }
+  EXPECT_FALSE(fs::exists(partial));
+
+  // Another margin is another key; a truncated partial is damaged: both start from scratch.
+  grasps::write_grasp_set(partial, box, m);
+  EXPECT_EQ(filter_grasp_file(dir, {}, dir / "in.fgs", {}, {}, {0.001, 1}, out, 0)["resumed_pairs"], 0);
+  grasps::write_grasp_set(partial, box, m);
+  fs::resize_file(partial, fs::file_size(partial) / 2);
+  EXPECT_EQ(filter_grasp_file(dir, {}, dir / "in.fgs", {}, {}, margin, out, 0)["resumed_pairs"], 0);
+  fs::remove_all(dir);
+}
