@@ -106,7 +106,8 @@ nlohmann::json filter_grasp_file(const fs::path& cache_root, const fs::path& dat
   const size_t resumed = done.size();
   for (const auto& pair : order) {
     if (done.count(pair)) continue;
-    auto k = filter_grasps(cache_root, data_dir, pairs[pair], file.string(), jobs, nullptr, margin);
+    // Errors name the pair: a record's number there counts within it, not within the file.
+    auto k = filter_grasps(cache_root, data_dir, pairs[pair], file.string() + " (" + pair + ")", jobs, nullptr, margin);
     kept.insert(kept.end(), k.begin(), k.end());
     done.insert(pair);
     grasps::write_grasp_set(partial, kept, manifest({{"key", key}, {"done", done}}));
