@@ -64,7 +64,8 @@ grasps-stats: build
 # set at 67 %). One committed file per seen hand, because the simulation takes about 3 h on two cores: the target
 # makes only the hands whose file is missing (delete ROBUST_DIR after changing GRASP_SET), each resuming from its
 # committed HAND.partial.fgs when a run was stopped, then merges them into ROBUST_SET for
-# `make train TRAIN_GRASPS=$(ROBUST_SET)`.
+# `make train TRAIN_GRASPS=$(ROBUST_SET)` (session 13: from scratch on it alone, worse than the full set) or a warm start
+# (TRAIN_INIT, session 12).
 ROBUST_WRIST  ?= 0.002
 ROBUST_TRIALS ?= 2
 ROBUST_DIR    ?= datasets/synthesised/robust
