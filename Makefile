@@ -6,7 +6,7 @@ DATA  ?=
 CACHE ?= cache
 RUN   := $(FUNCO) --cache $(CACHE) $(if $(DATA),--data $(DATA),)
 
-.PHONY: all deps configure build test demo hands objects vqvae grasps heldout grasps-stats grasps-robust baseline model-eval train generate targets eval report bench clean
+.PHONY: all deps configure build test demo hands objects vqvae grasps heldout grasps-stats grasps-robust baseline model-eval train train-union generate targets eval report bench clean
 
 all: build
 
@@ -64,8 +64,8 @@ grasps-stats: build
 # set at 67 %). One committed file per seen hand, because the simulation takes about 3 h on two cores: the target
 # makes only the hands whose file is missing (delete ROBUST_DIR after changing GRASP_SET), each resuming from its
 # committed HAND.partial.fgs when a run was stopped, then merges them into ROBUST_SET for
-# `make train TRAIN_GRASPS=$(ROBUST_SET)` (session 13: from scratch on it alone, worse than the full set) or a warm start
-# (TRAIN_INIT, session 12).
+# `make train TRAIN_GRASPS=$(ROBUST_SET)` (session 13: from scratch on it alone, worse than the full set); the
+# committed checkpoint uses them through `make train-union` (session 14).
 ROBUST_WRIST  ?= 0.002
 ROBUST_TRIALS ?= 2
 ROBUST_DIR    ?= datasets/synthesised/robust
@@ -80,8 +80,8 @@ grasps-robust: $(ROBUST_PARTS)
 # Trains the `cpu` model (one engine thread: see docs/model.md) from scratch on the training set plus the held-out
 # grasps (the validation loss), keeping every epoch's weights (DIR/epoch_NNN.ckpt, for `make model-eval CKPT=...`
 # and `funco train --average`), and installs models/checkpoints/funco_cpu.ckpt: the last epoch, or with AVERAGE="6 7 8"
-# the mean weights of those epochs. The committed checkpoint is `make train EPOCHS=9 AVERAGE="6 7 8 9"`
-# (configs/cpu_long.json: 40 epochs when EPOCHS is not given); rerunning resumes from DIR/last.ckpt.
+# the mean weights of those epochs (configs/cpu_long.json: 40 epochs when EPOCHS is not given); rerunning resumes
+# from DIR/last.ckpt. The committed checkpoint is `make train EPOCHS=9 AVERAGE="6 7 8 9"`, then `make train-union`.
 TRAIN_GRASPS ?= $(GRASP_SET)
 TRAIN_DIR    ?= out/train/cpu
 EPOCHS       ?=
@@ -100,6 +100,16 @@ train: build
 	$(FUNCO) --cache $(CACHE) $(if $(DATA),--data $(DATA),) --jobs 1 train --config $(TRAIN_CONFIG) --grasps $(TRAIN_DIR)/grasps.fgs --out $(TRAIN_DIR) --keep-epochs $(if $(EPOCHS),--epochs $(EPOCHS),) $(if $(TRAIN_INIT),--init $(TRAIN_INIT),)
 	$(FUNCO) train $(if $(AVERAGE),--average $(AVERAGE_CKPTS),--out $(TRAIN_DIR)) --export models/checkpoints/funco_cpu.ckpt
 	cp $(TRAIN_DIR)/loss.csv models/checkpoints/funco_cpu.loss.csv
+
+# The committed checkpoint's second step (docs/model.md, session 14): a fine-tune of the installed weights on the
+# full set with its robust grasps a second time (UNION_GRASPS, 21,831 grasps), 3 epochs at configs/cpu_polish.json's
+# constant 2e-4, installing the mean weights of all three. It starts from models/checkpoints/funco_cpu.ckpt, so run it
+# once, right after `make train` (a second run in a new UNION_DIR would fine-tune the result again).
+UNION_GRASPS = $(subst $() ,$(comma),$(GRASP_SET) $(ROBUST_PARTS))
+UNION_DIR    ?= out/train/union
+train-union: $(ROBUST_PARTS)
+	$(MAKE) train TRAIN_GRASPS=$(UNION_GRASPS) TRAIN_DIR=$(UNION_DIR) TRAIN_CONFIG=configs/cpu_polish.json \
+	  TRAIN_INIT=models/checkpoints/funco_cpu.ckpt EPOCHS=3 AVERAGE="1 2 3"
 
 # make generate HAND=leaphand OBJECT=ycb+lemon [N=20]
 HAND   ?= allegro

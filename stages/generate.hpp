@@ -53,7 +53,7 @@ struct GenerateResult {
 // Reads an N×3 point cloud (whitespace or comma separated; '#' comments). InputError naming the file and line.
 nn::Tensor read_point_cloud(const std::filesystem::path& path);
 
-// The committed `cpu` checkpoint (models/checkpoints/funco_cpu.ckpt, reproduced by `make train`).
+// The committed `cpu` checkpoint (models/checkpoints/funco_cpu.ckpt, reproduced by `make train` then `make train-union`).
 std::filesystem::path default_model_checkpoint();
 
 // The checkpoint loaded once; hands (model, tensors, generator) and objects loaded on first use and kept, so a
