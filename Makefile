@@ -5,6 +5,9 @@ FUNCO := $(BUILD)/funco
 DATA  ?=
 CACHE ?= cache
 RUN   := $(FUNCO) --cache $(CACHE) $(if $(DATA),--data $(DATA),)
+# $(call comma_list,a b c) -> a,b,c: the file lists that `funco` options take.
+comma := ,
+comma_list = $(subst $() ,$(comma),$(strip $(1)))
 
 .PHONY: all deps configure build test demo hands objects vqvae grasps heldout grasps-stats grasps-robust baseline model-eval train train-union generate targets eval report bench clean
 
@@ -75,7 +78,7 @@ ROBUST_PARTS  := $(SEEN_HANDS:%=$(ROBUST_DIR)/%.fgs)
 $(ROBUST_PARTS): $(ROBUST_DIR)/%.fgs: | $(GRASP_SET) build objects
 	$(RUN) grasps --filter $(GRASP_SET) --hands $* --robust-wrist $(ROBUST_WRIST) --robust-trials $(ROBUST_TRIALS) --out $@
 grasps-robust: $(ROBUST_PARTS)
-	$(RUN) grasps --merge $(subst $() ,$(comma),$(ROBUST_PARTS)) --out $(ROBUST_SET)
+	$(RUN) grasps --merge $(call comma_list,$(ROBUST_PARTS)) --out $(ROBUST_SET)
 
 # Trains the `cpu` model (one engine thread: see docs/model.md) from scratch on the training set plus the held-out
 # grasps (the validation loss), keeping every epoch's weights (DIR/epoch_NNN.ckpt, for `make model-eval CKPT=...`
@@ -92,8 +95,7 @@ EPOCHS       ?=
 TRAIN_INIT   ?=
 TRAIN_CONFIG ?= configs/cpu_long.json
 AVERAGE      ?=
-comma := ,
-AVERAGE_CKPTS = $(subst $() ,$(comma),$(strip $(foreach e,$(AVERAGE),$(TRAIN_DIR)/epoch_$(shell printf %03d $(e)).ckpt)))
+AVERAGE_CKPTS = $(call comma_list,$(foreach e,$(AVERAGE),$(TRAIN_DIR)/epoch_$(shell printf %03d $(e)).ckpt))
 train: build
 	@mkdir -p $(TRAIN_DIR)
 	$(RUN) grasps --merge $(TRAIN_GRASPS),$(HELDOUT_SET) --out $(TRAIN_DIR)/grasps.fgs
@@ -105,7 +107,7 @@ train: build
 # full set with its robust grasps a second time (UNION_GRASPS, 21,831 grasps), 3 epochs at configs/cpu_polish.json's
 # constant 2e-4, installing the mean weights of all three. It starts from models/checkpoints/funco_cpu.ckpt, so run it
 # once, right after `make train` (a second run in a new UNION_DIR would fine-tune the result again).
-UNION_GRASPS = $(subst $() ,$(comma),$(GRASP_SET) $(ROBUST_PARTS))
+UNION_GRASPS = $(call comma_list,$(GRASP_SET) $(ROBUST_PARTS))
 UNION_DIR    ?= out/train/union
 train-union: $(ROBUST_PARTS)
 	$(MAKE) train TRAIN_GRASPS=$(UNION_GRASPS) TRAIN_DIR=$(UNION_DIR) TRAIN_CONFIG=configs/cpu_polish.json \
