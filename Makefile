@@ -68,7 +68,7 @@ grasps-stats: build
 # makes only the hands whose file is missing (delete ROBUST_DIR after changing GRASP_SET), each resuming from its
 # committed HAND.partial.fgs when a run was stopped, then merges them into ROBUST_SET for
 # `make train TRAIN_GRASPS=$(ROBUST_SET)` (session 13: from scratch on it alone, worse than the full set); the
-# committed checkpoint uses them through `make train-union` (session 14).
+# committed checkpoint uses them through `make train-union` (sessions 14-15).
 ROBUST_WRIST  ?= 0.002
 ROBUST_TRIALS ?= 2
 ROBUST_DIR    ?= datasets/synthesised/robust
@@ -103,15 +103,19 @@ train: build
 	$(FUNCO) train $(if $(AVERAGE),--average $(AVERAGE_CKPTS),--out $(TRAIN_DIR)) --export models/checkpoints/funco_cpu.ckpt
 	cp $(TRAIN_DIR)/loss.csv models/checkpoints/funco_cpu.loss.csv
 
-# The committed checkpoint's second step (docs/model.md, session 14): a fine-tune of the installed weights on the
-# full set with its robust grasps a second time (UNION_GRASPS, 21,831 grasps), 3 epochs at configs/cpu_polish.json's
-# constant 2e-4, installing the mean weights of all three. It starts from models/checkpoints/funco_cpu.ckpt, so run it
-# once, right after `make train` (a second run in a new UNION_DIR would fine-tune the result again).
+# The committed checkpoint's second step (docs/model.md, sessions 14-15): UNION_ROUNDS fine-tunes of the installed
+# weights on the full set with its robust grasps a second time (UNION_GRASPS, 21,831 grasps), each 3 epochs at
+# configs/cpu_polish.json's constant 2e-4 in UNION_DIR/roundN, installing the mean weights of its three epochs before
+# the next round starts from them. It starts from models/checkpoints/funco_cpu.ckpt, so run it once, right after
+# `make train`; rerunning resumes (finished rounds only re-install their result).
 UNION_GRASPS = $(call comma_list,$(GRASP_SET) $(ROBUST_PARTS))
 UNION_DIR    ?= out/train/union
+UNION_ROUNDS ?= 2
 train-union: $(ROBUST_PARTS)
-	$(MAKE) train TRAIN_GRASPS=$(UNION_GRASPS) TRAIN_DIR=$(UNION_DIR) TRAIN_CONFIG=configs/cpu_polish.json \
-	  TRAIN_INIT=models/checkpoints/funco_cpu.ckpt EPOCHS=3 AVERAGE="1 2 3"
+	for round in $(shell seq $(UNION_ROUNDS)); do \
+	  $(MAKE) train TRAIN_GRASPS=$(UNION_GRASPS) TRAIN_DIR=$(UNION_DIR)/round$$round TRAIN_CONFIG=configs/cpu_polish.json \
+	    TRAIN_INIT=models/checkpoints/funco_cpu.ckpt EPOCHS=3 AVERAGE="1 2 3" || exit 1; \
+	done
 
 # make generate HAND=leaphand OBJECT=ycb+lemon [N=20]
 HAND   ?= allegro
