@@ -5,6 +5,8 @@ FUNCO := $(BUILD)/funco
 DATA  ?=
 CACHE ?= cache
 RUN   := $(FUNCO) --cache $(CACHE) $(if $(DATA),--data $(DATA),)
+# The committed checkpoint: what `make train` installs, `generate`/`model-eval` use, `train-union` fine-tunes.
+MODEL_CKPT := models/checkpoints/funco_cpu.ckpt
 # $(call comma_list,a b c) -> a,b,c: the file lists that `funco` options take.
 comma := ,
 comma_list = $(subst $() ,$(comma),$(strip $(1)))
@@ -100,8 +102,8 @@ train: build
 	@mkdir -p $(TRAIN_DIR)
 	$(RUN) grasps --merge $(TRAIN_GRASPS),$(HELDOUT_SET) --out $(TRAIN_DIR)/grasps.fgs
 	$(FUNCO) --cache $(CACHE) $(if $(DATA),--data $(DATA),) --jobs 1 train --config $(TRAIN_CONFIG) --grasps $(TRAIN_DIR)/grasps.fgs --out $(TRAIN_DIR) --keep-epochs $(if $(EPOCHS),--epochs $(EPOCHS),) $(if $(TRAIN_INIT),--init $(TRAIN_INIT),)
-	$(FUNCO) train $(if $(AVERAGE),--average $(AVERAGE_CKPTS),--out $(TRAIN_DIR)) --export models/checkpoints/funco_cpu.ckpt
-	cp $(TRAIN_DIR)/loss.csv models/checkpoints/funco_cpu.loss.csv
+	$(FUNCO) train $(if $(AVERAGE),--average $(AVERAGE_CKPTS),--out $(TRAIN_DIR)) --export $(MODEL_CKPT)
+	cp $(TRAIN_DIR)/loss.csv $(MODEL_CKPT:.ckpt=.loss.csv)
 
 # The committed checkpoint's second step (docs/model.md, sessions 14-15): UNION_ROUNDS fine-tunes of the installed
 # weights on the full set with its robust grasps a second time (UNION_GRASPS, 21,831 grasps), each 3 epochs at
@@ -114,7 +116,7 @@ UNION_ROUNDS ?= 2
 train-union: $(ROBUST_PARTS)
 	for round in $(shell seq $(UNION_ROUNDS)); do \
 	  $(MAKE) train TRAIN_GRASPS=$(UNION_GRASPS) TRAIN_DIR=$(UNION_DIR)/round$$round TRAIN_CONFIG=configs/cpu_polish.json \
-	    TRAIN_INIT=models/checkpoints/funco_cpu.ckpt EPOCHS=3 AVERAGE="1 2 3" || exit 1; \
+	    TRAIN_INIT=$(MODEL_CKPT) EPOCHS=3 AVERAGE="1 2 3" || exit 1; \
 	done
 
 # make generate HAND=leaphand OBJECT=ycb+lemon [N=20]
@@ -153,7 +155,7 @@ baseline: build objects
 # synthesiser's whole refinement (--refine), neither the paper's method and both below it under its protocol.
 EVAL_N   ?= 100
 EVAL_DIR ?= out/model_eval
-CKPT     ?= models/checkpoints/funco_cpu.ckpt
+CKPT     ?= $(MODEL_CKPT)
 EVAL_ROWS ?= funco
 # Checkpoint selection without the test objects: EVAL_SPLIT=train EVAL_OBJECTS="..." (docs/model.md, session 10).
 EVAL_SPLIT   ?= validate
