@@ -101,7 +101,7 @@ AVERAGE_CKPTS = $(call comma_list,$(foreach e,$(AVERAGE),$(TRAIN_DIR)/epoch_$(sh
 train: build
 	@mkdir -p $(TRAIN_DIR)
 	$(RUN) grasps --merge $(TRAIN_GRASPS),$(HELDOUT_SET) --out $(TRAIN_DIR)/grasps.fgs
-	$(FUNCO) --cache $(CACHE) $(if $(DATA),--data $(DATA),) --jobs 1 train --config $(TRAIN_CONFIG) --grasps $(TRAIN_DIR)/grasps.fgs --out $(TRAIN_DIR) --keep-epochs $(if $(EPOCHS),--epochs $(EPOCHS),) $(if $(TRAIN_INIT),--init $(TRAIN_INIT),)
+	$(RUN) --jobs 1 train --config $(TRAIN_CONFIG) --grasps $(TRAIN_DIR)/grasps.fgs --out $(TRAIN_DIR) --keep-epochs $(if $(EPOCHS),--epochs $(EPOCHS),) $(if $(TRAIN_INIT),--init $(TRAIN_INIT),)
 	$(FUNCO) train $(if $(AVERAGE),--average $(AVERAGE_CKPTS),--out $(TRAIN_DIR)) --export $(MODEL_CKPT)
 	cp $(TRAIN_DIR)/loss.csv $(MODEL_CKPT:.ckpt=.loss.csv)
 
