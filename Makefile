@@ -109,7 +109,7 @@ train: build
 # entry of UNION_CONFIGS on the full set with its robust grasps a second time (UNION_GRASPS, 21,831 grasps), each 3
 # epochs in UNION_DIR/roundN, installing the mean weights of its three epochs before the next round starts from them:
 # two rounds at configs/cpu_polish.json's constant 2e-4, one at configs/cpu_polish_low.json's 5e-5, then one at 5e-5
-# with a three times heavier contact loss (configs/cpu_polish_contact.json, lambda_c 0.3). It starts from
+# with a ten times heavier contact loss (configs/cpu_polish_contact.json, lambda_c 1.0). It starts from
 # models/checkpoints/funco_cpu.ckpt, so run it once, right after `make train`; rerunning resumes (finished rounds only
 # re-install their result).
 UNION_GRASPS  = $(call comma_list,$(GRASP_SET) $(ROBUST_PARTS))
