@@ -70,7 +70,7 @@ grasps-stats: build
 # makes only the hands whose file is missing (delete ROBUST_DIR after changing GRASP_SET), each resuming from its
 # committed HAND.partial.fgs when a run was stopped, then merges them into ROBUST_SET for
 # `make train TRAIN_GRASPS=$(ROBUST_SET)` (session 13: from scratch on it alone, worse than the full set); the
-# committed checkpoint uses them through `make train-union` (sessions 14-17).
+# committed checkpoint uses them through `make train-union` (sessions 14-18).
 ROBUST_WRIST  ?= 0.002
 ROBUST_TRIALS ?= 2
 ROBUST_DIR    ?= datasets/synthesised/robust
@@ -105,20 +105,23 @@ train: build
 	$(FUNCO) train $(if $(AVERAGE),--average $(AVERAGE_CKPTS),--out $(TRAIN_DIR)) --export $(MODEL_CKPT)
 	cp $(TRAIN_DIR)/loss.csv $(MODEL_CKPT:.ckpt=.loss.csv)
 
-# The committed checkpoint's second step (docs/model.md, sessions 14-17): one fine-tune of the installed weights per
-# entry of UNION_CONFIGS on the full set with its robust grasps a second time (UNION_GRASPS, 21,831 grasps), each 3
-# epochs in UNION_DIR/roundN, installing the mean weights of its three epochs before the next round starts from them:
-# two rounds at configs/cpu_polish.json's constant 2e-4, one at configs/cpu_polish_low.json's 5e-5, then one at 5e-5
-# with a ten times heavier contact loss (configs/cpu_polish_contact.json, lambda_c 1.0). It starts from
-# models/checkpoints/funco_cpu.ckpt, so run it once, right after `make train`; rerunning resumes (finished rounds only
-# re-install their result).
+# The committed checkpoint's second step (docs/model.md, sessions 14-18): one fine-tune of the installed weights per
+# entry of UNION_CONFIGS on the full set with its robust grasps a second time (UNION_GRASPS, 21,831 grasps), each in
+# UNION_DIR/roundN, installing the mean weights of its epochs before the next round starts from them. An entry is a
+# config file, with :EPOCHS when the round is not 3 epochs: two rounds at configs/cpu_polish.json's constant 2e-4, one
+# at configs/cpu_polish_low.json's 5e-5, one at 5e-5 with a ten times heavier contact loss
+# (configs/cpu_polish_contact.json, lambda_c 1.0), then one epoch with it thirty times heavier
+# (configs/cpu_polish_contact3.json, lambda_c 3.0). It starts from models/checkpoints/funco_cpu.ckpt, so run it once,
+# right after `make train`; rerunning resumes (finished rounds only re-install their result).
 UNION_GRASPS  = $(call comma_list,$(GRASP_SET) $(ROBUST_PARTS))
 UNION_DIR     ?= out/train/union
-UNION_CONFIGS ?= configs/cpu_polish.json configs/cpu_polish.json configs/cpu_polish_low.json configs/cpu_polish_contact.json
+UNION_CONFIGS ?= configs/cpu_polish.json configs/cpu_polish.json configs/cpu_polish_low.json \
+                 configs/cpu_polish_contact.json configs/cpu_polish_contact3.json:1
 train-union: $(ROBUST_PARTS)
-	round=0; for config in $(UNION_CONFIGS); do round=$$((round + 1)); \
+	round=0; for entry in $(UNION_CONFIGS); do round=$$((round + 1)); \
+	  config=$${entry%%:*}; epochs=3; case $$entry in *:*) epochs=$${entry##*:};; esac; \
 	  $(MAKE) train TRAIN_GRASPS=$(UNION_GRASPS) TRAIN_DIR=$(UNION_DIR)/round$$round TRAIN_CONFIG=$$config \
-	    TRAIN_INIT=$(MODEL_CKPT) EPOCHS=3 AVERAGE="1 2 3" || exit 1; \
+	    TRAIN_INIT=$(MODEL_CKPT) EPOCHS=$$epochs AVERAGE="$$(seq -s ' ' $$epochs)" || exit 1; \
 	done
 
 # make generate HAND=leaphand OBJECT=ycb+lemon [N=20]
