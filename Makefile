@@ -105,18 +105,18 @@ train: build
 	$(FUNCO) train $(if $(AVERAGE),--average $(AVERAGE_CKPTS),--out $(TRAIN_DIR)) --export $(MODEL_CKPT)
 	cp $(TRAIN_DIR)/loss.csv $(MODEL_CKPT:.ckpt=.loss.csv)
 
-# The committed checkpoint's second step (docs/model.md, sessions 14-18): one fine-tune of the installed weights per
+# The committed checkpoint's second step (docs/model.md, sessions 14-19): one fine-tune of the installed weights per
 # entry of UNION_CONFIGS on the full set with its robust grasps a second time (UNION_GRASPS, 21,831 grasps), each in
 # UNION_DIR/roundN, installing the mean weights of its epochs before the next round starts from them. An entry is a
 # config file, with :EPOCHS when the round is not 3 epochs: two rounds at configs/cpu_polish.json's constant 2e-4, one
 # at configs/cpu_polish_low.json's 5e-5, one at 5e-5 with a ten times heavier contact loss
-# (configs/cpu_polish_contact.json, lambda_c 1.0), then one epoch with it thirty times heavier
-# (configs/cpu_polish_contact3.json, lambda_c 3.0). It starts from models/checkpoints/funco_cpu.ckpt, so run it once,
+# (configs/cpu_polish_contact.json, lambda_c 1.0), then one epoch each with it thirty and a hundred times heavier
+# (configs/cpu_polish_contact3.json and cpu_polish_contact10.json, lambda_c 3 and 10). It starts from models/checkpoints/funco_cpu.ckpt, so run it once,
 # right after `make train`; rerunning resumes (finished rounds only re-install their result).
 UNION_GRASPS  = $(call comma_list,$(GRASP_SET) $(ROBUST_PARTS))
 UNION_DIR     ?= out/train/union
 UNION_CONFIGS ?= configs/cpu_polish.json configs/cpu_polish.json configs/cpu_polish_low.json \
-                 configs/cpu_polish_contact.json configs/cpu_polish_contact3.json:1
+                 configs/cpu_polish_contact.json configs/cpu_polish_contact3.json:1 configs/cpu_polish_contact10.json:1
 train-union: $(ROBUST_PARTS)
 	round=0; for entry in $(UNION_CONFIGS); do round=$$((round + 1)); \
 	  config=$${entry%%:*}; epochs=3; case $$entry in *:*) epochs=$${entry##*:};; esac; \

@@ -1,6 +1,7 @@
 #include "models/funco/config.hpp"
 
 #include <algorithm>
+#include <filesystem>
 #include <stdexcept>
 
 #include <nlohmann/json.hpp>
@@ -84,13 +85,22 @@ std::string FuncoConfig::to_json() const {
   return j.dump(2);
 }
 
-FuncoConfig FuncoConfig::from_json(const std::string& text, const std::string& where) {
-  FuncoConfig c;
+// Parses config text into a JSON object; InputError naming `where` otherwise.
+static nlohmann::json parse_object(const std::string& text, const std::string& where) {
+  nlohmann::json j;
   try {
-    nlohmann::json j = nlohmann::json::parse(text);
-    if (!j.is_object()) fail_input(where, "model config must be a JSON object");
+    j = nlohmann::json::parse(text);
+  } catch (const std::exception& e) {
+    fail_input(where, std::string("bad model config: ") + e.what());
+  }
+  if (!j.is_object()) fail_input(where, "model config must be a JSON object");
+  return j;
+}
+
+// `c` with the keys of `j` on top (each must be a config field), validated.
+static FuncoConfig apply(FuncoConfig c, const nlohmann::json& j, const std::string& where) {
+  try {
     if (j.contains("model") && j["model"] != "funco") fail_input(where, "not a FunCo model config (model != \"funco\")");
-    c = preset(j.value("name", std::string("cpu")));
     c.name = j.value("name", c.name);
     for (auto& [k, v] : j.items()) {
       bool known = k == "model" || k == "name";
@@ -111,9 +121,29 @@ FuncoConfig FuncoConfig::from_json(const std::string& text, const std::string& w
   return c;
 }
 
-FuncoConfig FuncoConfig::resolve(const std::string& s) {
-  if (is_preset(s)) return preset(s);
-  return from_json(read_file(s), s);
+// A config without "base": the preset named by "name" (`cpu` when absent) with the keys of `j` on top.
+static FuncoConfig from_object(const nlohmann::json& j, const std::string& where) {
+  return apply(preset(j.value("name", std::string("cpu"))), j, where);
 }
+
+FuncoConfig FuncoConfig::from_json(const std::string& text, const std::string& where) {
+  return from_object(parse_object(text, where), where);
+}
+
+// A file's "base" names the config it starts from (a preset, or a file relative to this one), so a variant states
+// only what it changes; chains are followed to a preset or a file without one.
+static FuncoConfig resolve_chain(const std::string& s, int depth) {
+  if (is_preset(s)) return preset(s);
+  nlohmann::json j = parse_object(read_file(s), s);
+  if (!j.contains("base")) return from_object(j, s);
+  if (!j["base"].is_string()) fail_input(s, "config 'base' must be a preset name or a file path");
+  if (depth >= 8) fail_input(s, "config 'base' chain is longer than 8 files (a cycle?)");
+  std::string base = j["base"];
+  if (!is_preset(base)) base = (std::filesystem::path(s).parent_path() / base).string();
+  j.erase("base");
+  return apply(resolve_chain(base, depth + 1), j, s);
+}
+
+FuncoConfig FuncoConfig::resolve(const std::string& s) { return resolve_chain(s, 0); }
 
 }  // namespace funco::model

@@ -72,7 +72,8 @@ struct FuncoConfig {
   // Parses to_json() text (missing keys keep the defaults of the preset named by "name", else `cpu`);
   // InputError naming `where` on malformed or invalid configs.
   static FuncoConfig from_json(const std::string& text, const std::string& where);
-  // A preset name (paper, cpu, tiny) or a path to a JSON file.
+  // A preset name (paper, cpu, tiny) or a path to a JSON file; a file's optional "base" (a preset or a path
+  // relative to the file) gives the values its own keys override.
   static FuncoConfig resolve(const std::string& name_or_file);
 };
 

@@ -66,6 +66,33 @@ TEST(ModelConfig, PresetsRoundTripAndBadFilesNameThemselves) {
   EXPECT_EQ(ok.node_dim, tiny_config().node_dim);
 }
 
+TEST(ModelConfig, BaseChainsOverrideInOrderAndCyclesFail) {
+  fs::path dir = make_temp_dir("model_config_base");
+  fs::create_directories(dir / "sub");
+  {
+    std::ofstream(dir / "low.json") << "{\"base\": \"tiny\", \"lr\": 0.00005, \"lambda_p\": 3.0}";
+    std::ofstream(dir / "sub" / "heavy.json") << "{\"base\": \"../low.json\", \"lambda_c\": 10.0}";
+    std::ofstream(dir / "a.json") << "{\"base\": \"b.json\"}";
+    std::ofstream(dir / "b.json") << "{\"base\": \"a.json\"}";
+    std::ofstream(dir / "gone.json") << "{\"base\": \"nowhere.json\"}";
+    std::ofstream(dir / "badbase.json") << "{\"base\": 3}";
+    std::ofstream(dir / "badchild.json") << "{\"base\": \"low.json\", \"lamda_c\": 1}";
+  }
+  FuncoConfig heavy = FuncoConfig::resolve((dir / "sub" / "heavy.json").string());
+  FuncoConfig expect = tiny_config();  // the same values written flat
+  expect.lr = 5e-5f, expect.lambda_p = 3.f, expect.lambda_c = 10.f;
+  EXPECT_EQ(heavy.to_json(), expect.to_json());
+  funco::test::expect_input_error([&] { FuncoConfig::resolve((dir / "a.json").string()); }, {"a.json", "cycle"});
+  funco::test::expect_input_error([&] { FuncoConfig::resolve((dir / "gone.json").string()); }, {"nowhere.json"});
+  funco::test::expect_input_error([&] { FuncoConfig::resolve((dir / "badbase.json").string()); }, {"badbase.json", "base"});
+  funco::test::expect_input_error([&] { FuncoConfig::resolve((dir / "badchild.json").string()); },
+                                  {"badchild.json", "lamda_c"});
+  for (auto& e : fs::directory_iterator(fs::path(FUNCO_SOURCE_DIR) / "configs"))  // the committed ones resolve
+    EXPECT_NO_THROW(FuncoConfig::resolve(e.path().string())) << e.path();
+  // "base" is a file-level key: config text from elsewhere (a checkpoint's) cannot carry one
+  funco::test::expect_input_error([&] { FuncoConfig::from_json("{\"base\": \"cpu\"}", "meta"); }, {"meta", "base"});
+}
+
 TEST(ModelConfig, ParameterCounts) {
   for (const char* n : {"paper", "cpu", "tiny"}) {
     FuncoModel m(FuncoConfig::resolve(n));
