@@ -70,7 +70,7 @@ grasps-stats: build
 # makes only the hands whose file is missing (delete ROBUST_DIR after changing GRASP_SET), each resuming from its
 # committed HAND.partial.fgs when a run was stopped, then merges them into ROBUST_SET for
 # `make train TRAIN_GRASPS=$(ROBUST_SET)` (session 13: from scratch on it alone, worse than the full set); the
-# committed checkpoint uses them through `make train-union` (sessions 14-18).
+# committed checkpoint uses them through `make train-union` (sessions 14-19).
 ROBUST_WRIST  ?= 0.002
 ROBUST_TRIALS ?= 2
 ROBUST_DIR    ?= datasets/synthesised/robust
@@ -111,8 +111,9 @@ train: build
 # config file, with :EPOCHS when the round is not 3 epochs: two rounds at configs/cpu_polish.json's constant 2e-4, one
 # at configs/cpu_polish_low.json's 5e-5, one at 5e-5 with a ten times heavier contact loss
 # (configs/cpu_polish_contact.json, lambda_c 1.0), then one epoch each with it thirty and a hundred times heavier
-# (configs/cpu_polish_contact3.json and cpu_polish_contact10.json, lambda_c 3 and 10). It starts from models/checkpoints/funco_cpu.ckpt, so run it once,
-# right after `make train`; rerunning resumes (finished rounds only re-install their result).
+# (configs/cpu_polish_contact3.json and cpu_polish_contact10.json, lambda_c 3 and 10). It starts from
+# models/checkpoints/funco_cpu.ckpt, so run it once, right after `make train`; rerunning resumes (finished rounds
+# only re-install their result).
 UNION_GRASPS  = $(call comma_list,$(GRASP_SET) $(ROBUST_PARTS))
 UNION_DIR     ?= out/train/union
 UNION_CONFIGS ?= configs/cpu_polish.json configs/cpu_polish.json configs/cpu_polish_low.json \

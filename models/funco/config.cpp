@@ -131,7 +131,7 @@ FuncoConfig FuncoConfig::from_json(const std::string& text, const std::string& w
 }
 
 // A file's "base" names the config it starts from (a preset, or a file relative to this one), so a variant states
-// only what it changes; chains are followed to a preset or a file without one.
+// only what it changes (its "name" then only relabels); chains are followed to a preset or a file without one.
 static FuncoConfig resolve_chain(const std::string& s, int depth) {
   if (is_preset(s)) return preset(s);
   nlohmann::json j = parse_object(read_file(s), s);
