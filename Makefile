@@ -11,7 +11,7 @@ MODEL_CKPT := models/checkpoints/funco_cpu.ckpt
 comma := ,
 comma_list = $(subst $() ,$(comma),$(strip $(1)))
 
-.PHONY: all deps configure build test demo hands objects vqvae grasps heldout grasps-stats grasps-robust baseline model-eval train train-union generate targets eval agreement agreement-set report bench clean
+.PHONY: all deps configure build test demo hands objects vqvae grasps grasps-refilter heldout grasps-stats grasps-robust baseline model-eval train train-union generate targets eval agreement agreement-set report bench clean
 
 all: build
 
@@ -47,14 +47,26 @@ vqvae: build objects
 # candidates is cached, and a fresh clone starts from the committed set's per-pair state), so `make grasps` after an
 # interruption, or with a larger target, only runs what is missing. A first pass brings every object to
 # GRASP_FIRST_PASS per hand (object coverage early), the second to the per-hand targets: the issue's counts
-# (3,700 / 6,000 / 4,000) over 46 objects, raised for barrett and shadowhand because pairs with a low survival
-# rate stop at 400 candidates short of the target (first-pass rates predict 3,800 / 6,050 / 4,060).
+# (3,700 / 6,000 / 4,000) over 46 objects, raised because pairs with a low survival rate stop at
+# GRASP_MAX_CANDIDATES short of the target.
 GRASP_FIRST_PASS ?= 30
 GRASP_TARGETS    ?= --hand-target allegro=84 --hand-target barrett=140 --hand-target shadowhand=100
+GRASP_MAX_CANDIDATES ?= 800
 GRASP_SET        ?= datasets/synthesised/train.fgs
+GRASP_BUILD      := $(RUN) grasps --build --max-candidates $(GRASP_MAX_CANDIDATES)
 grasps: build objects
-	$(RUN) grasps --build --target $(GRASP_FIRST_PASS) --out $(GRASP_SET)
-	$(RUN) grasps --build $(GRASP_TARGETS) --out $(GRASP_SET)
+	$(GRASP_BUILD) --target $(GRASP_FIRST_PASS) --out $(GRASP_SET)
+	$(GRASP_BUILD) $(GRASP_TARGETS) --out $(GRASP_SET)
+
+# Once after a simulator change: re-filter GRASP_SET under the current simulator (resumable), then top it up to the
+# targets as `make grasps` does. The re-filtered pairs carry their counters over, so the new rounds are new
+# candidates, and each pair records the key of the run it came from (carried_from, docs/synthesis.md).
+GRASP_REFILTERED ?= out/refilter/train.fgs
+$(GRASP_REFILTERED): | build objects
+	$(RUN) grasps --filter $(GRASP_SET) --out $@
+grasps-refilter: $(GRASP_REFILTERED)
+	$(GRASP_BUILD) --target $(GRASP_FIRST_PASS) --resume-from $(GRASP_REFILTERED) --out $(GRASP_SET)
+	$(GRASP_BUILD) $(GRASP_TARGETS) --out $(GRASP_SET)
 
 # Filtered grasps of the seen hands on the held-out objects: only the validation loss of `make train` uses them.
 HELDOUT_SET ?= datasets/synthesised/heldout.fgs
@@ -75,7 +87,7 @@ ROBUST_WRIST  ?= 0.002
 ROBUST_TRIALS ?= 2
 ROBUST_DIR    ?= datasets/synthesised/robust
 ROBUST_SET    ?= out/train_robust.fgs
-SEEN_HANDS    := allegro barrett shadowhand
+SEEN_HANDS    := $(shell sed -n 's/^seen: *\[\(.*\)\]/\1/p' datasets/hand_split.yaml | tr -d ,)
 ROBUST_PARTS  := $(SEEN_HANDS:%=$(ROBUST_DIR)/%.fgs)
 $(ROBUST_PARTS): $(ROBUST_DIR)/%.fgs: | $(GRASP_SET) build objects
 	$(RUN) grasps --filter $(GRASP_SET) --hands $* --robust-wrist $(ROBUST_WRIST) --robust-trials $(ROBUST_TRIALS) --out $@

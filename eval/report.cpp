@@ -24,8 +24,6 @@ using nlohmann::json;
 
 namespace {
 
-const std::vector<std::string> kSeen = {"allegro", "barrett", "shadowhand"};
-const std::vector<std::string> kUnseen = {"leaphand", "xhand", "robotiq_3finger", "dclaw", "ezgripper", "revo2"};
 
 double num(const json& j, const std::string& where) {
   if (!j.is_number()) fail_input(where, "expected a number");
@@ -99,6 +97,22 @@ struct Table {
   }
 };
 
+}  // namespace
+
+std::string markdown_alt_text(const std::string& s) {
+  std::string out;
+  for (char c : s) {
+    if (c == '\n' || c == '\r' || c == '\t') c = ' ';
+    if (c == ' ' && (out.empty() || out.back() == ' ')) continue;
+    if (c == '[' || c == ']' || c == '\\') out += '\\';
+    out += c;
+  }
+  while (!out.empty() && out.back() == ' ') out.pop_back();
+  return out;
+}
+
+namespace {
+
 // Markdown and HTML written side by side.
 struct Doc {
   std::ostringstream md, html;
@@ -115,7 +129,7 @@ struct Doc {
     html << t.html();
   }
   void image(const ReportImage& im) {
-    md << "![" << im.caption << "](" << im.file << ")\n\n";
+    md << "![" << markdown_alt_text(im.caption) << "](" << im.file << ")\n\n";
     html << "<figure><img src=\"" << esc(im.file) << "\" alt=\"" << esc(im.caption) << "\"><figcaption>" << esc(im.caption)
          << "</figcaption></figure>\n";
   }
@@ -194,20 +208,19 @@ std::vector<ResultRecord> load_results(const fs::path& path) {
 }
 
 HandGroup hand_group(const std::string& hand) {
-  if (std::find(kSeen.begin(), kSeen.end(), hand) != kSeen.end()) return HandGroup::seen;
-  if (std::find(kUnseen.begin(), kUnseen.end(), hand) != kUnseen.end()) return HandGroup::unseen;
-  return HandGroup::other;
+  if (hand == "parametric") return HandGroup::other;
+  return is_seen_hand(hand) ? HandGroup::seen : HandGroup::unseen;
 }
 
 std::vector<std::string> order_hands(std::vector<std::string> hands) {
   std::sort(hands.begin(), hands.end());
   hands.erase(std::unique(hands.begin(), hands.end()), hands.end());
-  auto rank = [](const std::string& h) {
-    auto s = std::find(kSeen.begin(), kSeen.end(), h) - kSeen.begin();
-    if (s < long(kSeen.size())) return long(s);
-    auto u = std::find(kUnseen.begin(), kUnseen.end(), h) - kUnseen.begin();
-    if (u < long(kUnseen.size())) return long(kSeen.size() + u);
-    return long(kSeen.size() + kUnseen.size());
+  std::vector<std::string> listed = hand_split().seen;
+  listed.insert(listed.end(), hand_split().unseen.begin(), hand_split().unseen.end());
+  auto rank = [&](const std::string& h) {
+    auto i = std::find(listed.begin(), listed.end(), h) - listed.begin();
+    if (i < long(listed.size())) return long(i);
+    return long(listed.size()) + (hand_group(h) == HandGroup::unseen ? 0 : 1);
   };
   std::stable_sort(hands.begin(), hands.end(), [&](auto& a, auto& b) { return rank(a) < rank(b); });
   return hands;

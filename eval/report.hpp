@@ -29,10 +29,14 @@ struct ResultRecord {
 // Reads a result file; an empty "method" becomes the file's stem. InputError naming the file and the problem.
 std::vector<ResultRecord> load_results(const std::filesystem::path& path);
 
-// Seen hands (allegro, barrett, shadowhand), then unseen (leaphand, xhand, robotiq_3finger, dclaw, ezgripper,
-// revo2), then any others alphabetically; duplicates removed.
+// Hands in the split's order (datasets/hand_split.yaml: seen, then the listed unseen), then other unseen hands
+// (annotated by a user), then the built-in parametric hand; alphabetical within the last two; duplicates removed.
+// hand_group: seen when the split says so, `other` for the parametric test hand, unseen for every other hand.
 std::vector<std::string> order_hands(std::vector<std::string> hands);
 enum class HandGroup { seen, unseen, other };
+// A caption as Markdown image alt text: one line (newlines, which SimTK exception texts carry, become spaces),
+// brackets and backslashes escaped.
+std::string markdown_alt_text(const std::string& s);
 HandGroup hand_group(const std::string& hand);
 
 struct EngineStats {

@@ -58,6 +58,26 @@ std::vector<grasps::GraspRecord> filter_grasps(const fs::path& cache_root, const
   return kept;
 }
 
+// The per-pair entries of a set the stage wrote, for the pairs filtered into `kept`: survivors recounted, each marked
+// as filtered under this simulator (what run_grasps_stage needs to carry the pair over).
+static nlohmann::json carried_stage_pairs(const grasps::GraspSetManifest& input, const std::vector<grasps::GraspRecord>& kept,
+                                          const std::set<std::string>& done) {
+  nlohmann::json out = nlohmann::json::array();
+  const auto pairs = input.extra.find("pairs");
+  if (pairs == input.extra.end() || !pairs->is_array()) return out;
+  std::map<std::string, int> survivors;
+  for (const auto& r : kept) ++survivors[r.hand + "/" + r.object];
+  for (auto p : *pairs) {
+    if (!p.is_object()) continue;
+    const std::string pair = p.value("hand", "") + "/" + p.value("object", "");
+    if (!done.count(pair)) continue;
+    p["survivors"] = survivors[pair];
+    p["filtered_under_simulator"] = eval::kSimulatorVersion;
+    out.push_back(std::move(p));
+  }
+  return out;
+}
+
 static fs::path partial_path(const fs::path& out) { return out.parent_path() / (out.stem().string() + ".partial.fgs"); }
 
 nlohmann::json filter_grasp_file(const fs::path& cache_root, const fs::path& data_dir, const fs::path& file,
@@ -116,9 +136,14 @@ nlohmann::json filter_grasp_file(const fs::path& cache_root, const fs::path& dat
   summary["input"] = file.string();
   summary["grasps"] = selected, summary["survivors"] = kept.size(), summary["pairs"] = order.size();
   summary["resumed_pairs"] = resumed;
-  if (out.extension() == ".fgs")
-    grasps::write_grasp_set(out, kept, manifest(summary));
-  else
+  if (out.extension() == ".fgs") {
+    nlohmann::json extra = summary;
+    if (file.extension() == ".fgs") {
+      auto carried = carried_stage_pairs(grasps::read_grasp_set_manifest(file), kept, done);
+      if (!carried.empty()) extra["stage_pairs"] = std::move(carried);
+    }
+    grasps::write_grasp_set(out, kept, manifest(extra));
+  } else
     write_hand_grasps(out, kept, data_dir);
   fs::remove(partial);
   summary["out"] = out.string();
@@ -130,18 +155,29 @@ namespace {
 struct PairState {
   int rounds = 0, candidates = 0, attempts = 0;
   double synth_cpu = 0, filter_cpu = 0;
+  nlohmann::json carried_from;  // see PairProgress
   std::vector<grasps::GraspRecord> survivors;
 };
 
 nlohmann::json state_json(const PairState& s) {
-  return {{"rounds", s.rounds}, {"candidates", s.candidates}, {"attempts", s.attempts}, {"survivors", s.survivors.size()},
-          {"synth_cpu_s", s.synth_cpu}, {"filter_cpu_s", s.filter_cpu}};
+  nlohmann::json j = {{"rounds", s.rounds}, {"candidates", s.candidates}, {"attempts", s.attempts},
+                      {"survivors", s.survivors.size()}, {"synth_cpu_s", s.synth_cpu}, {"filter_cpu_s", s.filter_cpu}};
+  if (!s.carried_from.is_null()) j["carried_from"] = s.carried_from;
+  return j;
 }
 
 // The counters of state_json (also those of pairs_json's entries).
 void read_counters(const nlohmann::json& j, PairState& s) {
   s.rounds = j.at("rounds"), s.candidates = j.at("candidates"), s.attempts = j.at("attempts");
   s.synth_cpu = j.at("synth_cpu_s"), s.filter_cpu = j.at("filter_cpu_s");
+  s.carried_from = j.value("carried_from", nlohmann::json());
+}
+
+// Keys that name the same hand, object, seed and round size: a pair whose rounds continue one another's numbering.
+bool same_pair_run(const nlohmann::json& a, const nlohmann::json& b) {
+  for (const char* f : {"hand", "object", "seed", "round"})
+    if (a.value(f, nlohmann::json()) != b.value(f, nlohmann::json())) return false;
+  return true;
 }
 
 synth::SynthOptions synth_options(const GraspsStageOptions& opt) {
@@ -166,15 +202,26 @@ PairState load_state(const StageCache& cache, const std::string& item, const nlo
   return s;
 }
 
-// Seeds `s` from a pair recorded in a resume set's manifest with the same key; false when there is none.
+// Seeds `s` from a pair recorded in a resume set's manifest; false when there is none. A set the stage wrote
+// resumes its pairs on an equal key. A stage set passed through `grasps --filter` under this simulator carries its
+// pairs over even when the synthesiser or simulator differ (`stage_pairs`): the survivors are valid now, and the
+// new rounds, numbered after the old ones so that no candidate repeats, use the current synthesiser. The old key
+// is kept as carried_from.
 bool resume_state(const grasps::GraspSet& set, const std::string& hand, const std::string& object,
                   const nlohmann::json& key, PairState& s) {
-  const auto pairs = set.manifest.extra.find("pairs");
+  auto pairs = set.manifest.extra.find("stage_pairs");
+  const bool carried = pairs != set.manifest.extra.end();
+  if (!carried) pairs = set.manifest.extra.find("pairs");
   if (pairs == set.manifest.extra.end() || !pairs->is_array()) return false;
   for (const auto& p : *pairs) {
-    if (p.value("hand", "") != hand || p.value("object", "") != object || p.value("key", nlohmann::json()) != key) continue;
+    if (p.value("hand", "") != hand || p.value("object", "") != object) continue;
+    const nlohmann::json old_key = p.value("key", nlohmann::json());
+    if (carried ? p.value("filtered_under_simulator", -1) != eval::kSimulatorVersion || !same_pair_run(old_key, key)
+                : old_key != key)
+      continue;
     PairState r;
     read_counters(p, r);
+    if (carried && r.carried_from.is_null()) r.carried_from = old_key;
     for (const auto& g : set.records)
       if (g.hand == hand && g.object == object) r.survivors.push_back(g);
     if (int(r.survivors.size()) != p.at("survivors").get<int>()) return false;
@@ -197,7 +244,7 @@ std::vector<std::string> default_objects(const fs::path& data_dir, const std::st
 GraspsStageResult run_grasps_stage(const fs::path& cache_root, const fs::path& data_dir, const GraspsStageOptions& opt) {
   if (opt.round < 1 || opt.max_candidates < 1 || opt.target < 0)
     throw InputError("grasps: --round and --max-candidates must be >= 1, --target >= 0");
-  std::vector<std::string> hands = opt.hands.empty() ? std::vector<std::string>{"allegro", "barrett", "shadowhand"} : opt.hands;
+  std::vector<std::string> hands = opt.hands.empty() ? hand_split().seen : opt.hands;
   std::vector<std::string> objects = opt.objects.empty() ? default_objects(data_dir, opt.split) : opt.objects;
   StageCache cache(cache_root, "grasps", kStageVersion);
   const nlohmann::json synth_key = synth::options_json(opt.synth);
@@ -242,7 +289,7 @@ GraspsStageResult run_grasps_stage(const fs::path& cache_root, const fs::path& d
         auto model = object_model(cache_root, data_dir, object);
         synth::GraspSynthesizer synthesizer(h.model, h.functional, model, synth_options(opt));
         Progress bar(hand + "/" + object + " grasps", size_t(target));
-        bar.tick(std::min<size_t>(s.survivors.size(), size_t(target)));
+        bar.resume(std::min<size_t>(s.survivors.size(), size_t(target)));
         while (int(s.survivors.size()) < target && s.candidates < opt.max_candidates) {
           const uint64_t round_seed = hash64(item + "|" + std::to_string(opt.seed) + "|" + std::to_string(s.rounds));
           synth::SynthStats st;
@@ -263,6 +310,7 @@ GraspsStageResult run_grasps_stage(const fs::path& cache_root, const fs::path& d
       }
       p.rounds = s.rounds, p.candidates = s.candidates, p.attempts = s.attempts, p.survivors = int(s.survivors.size());
       p.synth_cpu = s.synth_cpu, p.filter_cpu = s.filter_cpu;
+      p.carried_from = s.carried_from;
       res.pairs.push_back(p);
       res.survivors.insert(res.survivors.end(), s.survivors.begin(), s.survivors.end());
     }
@@ -272,10 +320,12 @@ GraspsStageResult run_grasps_stage(const fs::path& cache_root, const fs::path& d
 
 nlohmann::json pairs_json(const GraspsStageResult& res) {
   nlohmann::json pairs = nlohmann::json::array();
-  for (auto& p : res.pairs)
+  for (auto& p : res.pairs) {
     pairs.push_back({{"hand", p.hand}, {"object", p.object}, {"rounds", p.rounds}, {"candidates", p.candidates},
                      {"attempts", p.attempts}, {"survivors", p.survivors}, {"synth_cpu_s", p.synth_cpu},
                      {"filter_cpu_s", p.filter_cpu}, {"key", p.key}});
+    if (!p.carried_from.is_null()) pairs.back()["carried_from"] = p.carried_from;
+  }
   return pairs;
 }
 
@@ -295,7 +345,7 @@ void write_stage_grasp_set(const fs::path& out, const GraspsStageResult& res, co
 
 std::vector<grasps::GraspRecord> synthesize_candidates(const fs::path& cache_root, const fs::path& data_dir,
                                                        const GraspsStageOptions& opt, int n) {
-  std::vector<std::string> hands = opt.hands.empty() ? std::vector<std::string>{"allegro", "barrett", "shadowhand"} : opt.hands;
+  std::vector<std::string> hands = opt.hands.empty() ? hand_split().seen : opt.hands;
   std::vector<std::string> objects = opt.objects.empty() ? default_objects(data_dir, opt.split) : opt.objects;
   std::vector<grasps::GraspRecord> out;
   Progress bar("candidates", hands.size() * objects.size());

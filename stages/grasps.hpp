@@ -19,7 +19,7 @@
 namespace funco {
 
 struct GraspsStageOptions {
-  std::vector<std::string> hands;    // default: the seen hands allegro, barrett, shadowhand
+  std::vector<std::string> hands;    // default: the seen hands (hand_split())
   std::vector<std::string> objects;  // default: every present object of `split`
   std::string split = "train";
   int target = 30;                   // filtered grasps wanted per hand x object
@@ -31,7 +31,8 @@ struct GraspsStageOptions {
   bool cached_only = false;          // assemble what the cache holds, run nothing
   // A grasp set written by this stage (e.g. the committed one): pairs missing from the cache whose key matches
   // the one recorded in its manifest start from its survivors and counters, so a fresh clone continues a run
-  // instead of redoing it (the continuation is the same as an uninterrupted run). Empty: none.
+  // instead of redoing it (the continuation is the same as an uninterrupted run). A set re-filtered by
+  // filter_grasp_file carries its pairs over (PairProgress::carried_from). Empty: none.
   std::filesystem::path resume_from;
   synth::SynthOptions synth;
 };
@@ -43,6 +44,9 @@ struct PairProgress {
   bool ran = false;                      // false: everything came from the cache (or the resume set)
   bool resumed = false;                  // started from the resume set
   nlohmann::json key;                    // what the pair's grasps depend on (recorded in the set's manifest)
+  // The key of the earlier run a pair was carried over from (re-filtered under this simulator, see
+  // filter_grasp_file): its first rounds were synthesised under that key's options. Null: not carried.
+  nlohmann::json carried_from;
 };
 
 struct GraspsStageResult {
@@ -84,7 +88,10 @@ std::vector<grasps::GraspRecord> filter_grasps(const std::filesystem::path& cach
 // hand x object pair at a time in order of first appearance (each pair's survivors in file order), written to `out`
 // (.fgs: with a manifest of the input's hash and the margin). After every pair the survivors so far and the finished
 // pairs go to `<out stem>.partial.fgs`, and a run with the same input, selection and margin resumes from it: a filter
-// of hours (`make grasps-robust`) can be stopped and continued, on another machine too. Returns the summary.
+// of hours (`make grasps-robust`) can be stopped and continued, on another machine too. When `file` is a set this
+// stage wrote, the .fgs output keeps its per-pair counters (`stage_pairs`, survivors recounted), so that after a
+// simulator change `grasps --build --resume-from OUT` tops the re-filtered pairs up (`make grasps-refilter`).
+// Returns the summary.
 nlohmann::json filter_grasp_file(const std::filesystem::path& cache_root, const std::filesystem::path& data_dir,
                                  const std::filesystem::path& file, const std::vector<std::string>& hands,
                                  const std::vector<std::string>& objects, const RobustMargin& margin,

@@ -61,3 +61,11 @@ funco_cli_test(eval_unknown_engine 2 "nosuch not in" eval --grasps x.csv --engin
 funco_cli_test(eval_demo_engine 2 "need --grasps" eval --demo --engine mujoco)
 funco_cli_test(robust_needs_filter 2 "--robust-wrist needs --filter" grasps --build --robust-wrist 0.002)
 funco_cli_test(generate_needs_hand 2 "give --hand" generate --n 2)
+# A hand annotated in a temporary folder: generate -> eval -> report with --annotations (skips without data).
+add_test(NAME cli.new_hand_anywhere COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/new_hand.sh $<TARGET_FILE:funco>
+         ${cli_cache} ${CMAKE_BINARY_DIR}/test_tmp/cli_new_hand)
+set_tests_properties(cli.new_hand_anywhere PROPERTIES SKIP_RETURN_CODE 77)
+funco_cli_test(annotations_not_a_folder 2 "--annotations /nonexistent/dir: not a folder" --annotations /nonexistent/dir hands --hand parametric)
+funco_cli_test(annotate_frames 0 "CLAMPED from 0|open pose" annotate --hand parametric --frames)
+funco_cli_test(annotate_needs_hand 2 "give --hand H" annotate --check)
+funco_cli_test(annotate_urdf_needs_frames 2 "only with --frames" annotate --urdf /nonexistent/h.urdf --check)

@@ -4,6 +4,7 @@
 #include <cstdlib>
 
 #include <nlohmann/json.hpp>
+#include <yaml-cpp/yaml.h>
 
 #include "datasets/hand/procedural.hpp"
 #include "datasets/hand/urdf_loader.hpp"
@@ -12,18 +13,82 @@
 
 namespace funco {
 
-fs::path annotations_dir() {
-  if (const char* env = std::getenv("FUNCO_ANNOTATIONS"); env && *env) return env;
-  return fs::path(FUNCO_SOURCE_DIR) / "datasets" / "annotations";
+namespace {
+
+std::vector<fs::path>& cli_annotation_dirs() {
+  static std::vector<fs::path> dirs;
+  return dirs;
+}
+
+std::vector<std::string> read_hand_list(const YAML::Node& root, const char* field, const fs::path& file) {
+  const YAML::Node n = root[field];
+  if (!n || !n.IsSequence()) fail_input(file.string(), std::string("'") + field + "' must be a list of hand names");
+  std::vector<std::string> out;
+  for (const auto& e : n) {
+    if (!e.IsScalar() || e.Scalar().empty()) fail_input(file.string(), std::string("'") + field + "' holds a non-name");
+    out.push_back(e.Scalar());
+  }
+  return out;
+}
+
+}  // namespace
+
+void add_annotation_dir(const fs::path& dir) {
+  if (!fs::is_directory(dir)) throw InputError("--annotations " + dir.string() + ": not a folder");
+  cli_annotation_dirs().push_back(dir);
+}
+
+std::vector<fs::path> annotation_dirs() {
+  std::vector<fs::path> dirs = cli_annotation_dirs();
+  if (const char* env = std::getenv("FUNCO_ANNOTATIONS"); env && *env) {
+    std::string list = env;
+    for (size_t start = 0; start <= list.size();) {
+      size_t end = std::min(list.find(':', start), list.size());
+      if (end > start) dirs.emplace_back(list.substr(start, end - start));
+      start = end + 1;
+    }
+  }
+  dirs.push_back(fs::path(FUNCO_SOURCE_DIR) / "datasets" / "annotations");
+  return dirs;
+}
+
+const HandSplit& hand_split() {
+  static const HandSplit split = [] {
+    const fs::path file = fs::path(FUNCO_SOURCE_DIR) / "datasets" / "hand_split.yaml";
+    YAML::Node root;
+    try {
+      root = YAML::LoadFile(file.string());
+    } catch (const YAML::Exception& e) {
+      fail_input(file.string(), std::string("not readable YAML: ") + e.what());
+    }
+    HandSplit s;
+    s.seen = read_hand_list(root, "seen", file);
+    s.unseen = read_hand_list(root, "unseen", file);
+    for (const auto& h : s.seen)
+      if (std::find(s.unseen.begin(), s.unseen.end(), h) != s.unseen.end())
+        fail_input(file.string(), "hand '" + h + "' is both seen and unseen");
+    return s;
+  }();
+  return split;
+}
+
+bool is_seen_hand(const std::string& hand) {
+  const auto& seen = hand_split().seen;
+  return std::find(seen.begin(), seen.end(), hand) != seen.end();
 }
 
 std::vector<std::string> registered_hands() {
-  static const std::vector<std::string> order = {"allegro", "barrett", "shadowhand", "leaphand", "xhand",
-                                                 "robotiq_3finger", "dclaw", "ezgripper", "revo2"};
+  std::vector<std::string> order = hand_split().seen;
+  order.insert(order.end(), hand_split().unseen.begin(), hand_split().unseen.end());
   std::vector<std::string> found;
-  std::error_code ec;
-  for (auto& e : fs::directory_iterator(annotations_dir(), ec))
-    if (e.path().extension() == ".yaml") found.push_back(e.path().stem().string());
+  for (const auto& dir : annotation_dirs()) {
+    std::error_code ec;
+    for (auto& e : fs::directory_iterator(dir, ec)) {
+      const std::string name = e.path().stem().string();
+      if (e.path().extension() == ".yaml" && std::find(found.begin(), found.end(), name) == found.end())
+        found.push_back(name);
+    }
+  }
   std::sort(found.begin(), found.end(), [&](const std::string& a, const std::string& b) {
     auto ia = std::find(order.begin(), order.end(), a) - order.begin();
     auto ib = std::find(order.begin(), order.end(), b) - order.begin();
@@ -34,13 +99,16 @@ std::vector<std::string> registered_hands() {
 
 fs::path annotation_path(const std::string& name) {
   if (name.size() > 5 && name.substr(name.size() - 5) == ".yaml") return name;
-  fs::path p = annotations_dir() / (name + ".yaml");
-  if (!fs::exists(p)) {
-    std::string known;
-    for (auto& h : registered_hands()) known += " " + h;
-    throw InputError("hand '" + name + "': no annotation " + p.string() + " (known:" + known + " parametric)");
+  std::string searched;
+  for (const auto& dir : annotation_dirs()) {
+    fs::path p = dir / (name + ".yaml");
+    if (fs::exists(p)) return p;
+    searched += (searched.empty() ? "" : ", ") + dir.string();
   }
-  return p;
+  std::string known;
+  for (auto& h : registered_hands()) known += " " + h;
+  throw InputError("hand '" + name + "': no annotation " + name + ".yaml in " + searched + " (known:" + known +
+                   " parametric; a hand annotated elsewhere: --annotations DIR or FUNCO_ANNOTATIONS=DIR[:DIR])");
 }
 
 fs::path resolve_urdf(const fs::path& data_dir, const std::string& field, const std::string& where) {

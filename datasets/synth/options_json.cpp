@@ -46,9 +46,12 @@ void set_option(SynthOptions& o, const std::string& name, double v) {
       {"self", &w.self}, {"link_self", &w.link_self}, {"limit", &w.limit}, {"self_distance", &w.self_distance},
       {"lm_lambda", &o.lm_lambda}, {"max_penetration", &o.max_penetration}, {"start_penetration", &o.start_penetration},
       {"contact_distance", &o.contact_distance}, {"min_opposition", &o.min_opposition},
-      {"max_palm_distance", &o.max_palm_distance}, {"check_penetration", &o.check_penetration}};
+      {"max_palm_distance", &o.max_palm_distance}, {"check_penetration", &o.check_penetration},
+      {"sample_spacing", &o.sample_spacing}};
   const std::map<std::string, int*> integer = {{"close_steps", &o.close_steps}, {"refine_iterations", &o.refine_iterations},
-                                               {"min_fingers", &o.min_fingers}, {"max_attempts_per_grasp", &o.max_attempts_per_grasp}};
+                                               {"min_fingers", &o.min_fingers}, {"max_attempts_per_grasp", &o.max_attempts_per_grasp},
+                                               {"min_samples_per_link", &o.min_samples_per_link},
+                                               {"max_samples_per_link", &o.max_samples_per_link}};
   if (auto it = real.find(name); it != real.end()) *it->second = v;
   else if (auto jt = integer.find(name); jt != integer.end()) *jt->second = int(v);
   else if (name == "self_collision") o.self_collision = v != 0;

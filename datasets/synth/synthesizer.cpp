@@ -337,7 +337,8 @@ std::optional<grasps::GraspRecord> GraspSynthesizer::candidate(uint64_t seed, Sy
 
   // Rejection.
   if (-sweep(T, q) > opt_.max_penetration) return finish(&SynthStats::rejected_penetration), std::nullopt;
-  if (I.depth->measure(T, q).depth > opt_.check_penetration) return finish(&SynthStats::rejected_penetration), std::nullopt;
+  if (I.depth->measure(T, q, {}, opt_.check_penetration).depth > opt_.check_penetration)
+    return finish(&SynthStats::rejected_penetration), std::nullopt;
   int touching = 0;
   double palm = INFINITY;
   for (int digit = 0; digit < kDigits; ++digit) {

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <map>
 #include <queue>
 #include <set>
@@ -94,7 +95,11 @@ FunctionalHand build_functional(const HandModel& m, const Annotation& a, const F
 
   auto link_of = [&](const PartSpec& p, const std::string& name, const std::string& field) {
     int k = m.link_index(name);
-    if (k < 0) fail_input(p.where, field + ": unknown link '" + name + "' (not in " + m.source + ")");
+    if (k < 0)
+      fail_input(p.where, field + ": unknown link '" + name + "' (not in " + m.source +
+                              (m.has_virtual_wrist ? ", or one of its virtual wrist links, which are removed: the hand starts at link '" +
+                                                         m.links[0].name + "')"
+                                                   : ")"));
     return k;
   };
 
@@ -145,6 +150,57 @@ FunctionalHand build_functional(const HandModel& m, const Annotation& a, const F
     if (i > 1 && slots()[prev.slot].digit == slots()[p.slot].digit &&
         !(is_ancestor(m, res[i - 1].frame_link, res[i].frame_link) && (res[i - 1].frame_link != res[i].frame_link || shares_frame)))
       fail_input(p.where, std::string("parts out of kinematic order: must be downstream of part ") + slots()[prev.slot].name);
+  }
+
+  // 2b. The forward axes against the kinematics (open pose): down a finger each part's frame link sits beyond the
+  // previous one's, so a part's forward must point from its frame toward the next part's (and the last part's
+  // from the previous one's; cosine >= 0.58 on the shipped hands). Below, the wrist's.
+  {
+    auto origin = [&](const Resolved& r) { return ws.link[r.frame_link].t; };
+    auto forward = [&](const Resolved& r) { return Eigen::Vector3d(ws.link[r.frame_link].R * r.axes.col(0)); };
+    auto fmt = [](double x) {
+      char b[16];
+      std::snprintf(b, sizeof b, "%.2f", x);
+      return std::string(b);
+    };
+    Eigen::Vector3d thumb_base = Eigen::Vector3d::Zero(), bases = Eigen::Vector3d::Zero();  // bases: the other digits'
+    bool has_thumb = false;
+    int n_bases = 0;
+    for (size_t i = 1; i < res.size(); ++i) {
+      const Digit digit = slots()[res[i].spec->slot].digit;
+      const bool first = slots()[res[i - 1].spec->slot].digit != digit || i == 1;
+      if (first && digit == Digit::Thumb) thumb_base = origin(res[i]), has_thumb = true;
+      else if (first) bases += origin(res[i]), ++n_bases;
+      // The segment this part spans: to the next part of its digit, or from the previous one for the last part.
+      const Resolved* from = &res[i];
+      const Resolved* to = nullptr;
+      if (i + 1 < res.size() && slots()[res[i + 1].spec->slot].digit == digit) to = &res[i + 1];
+      else if (!first) from = &res[i - 1], to = &res[i];
+      if (!to) continue;
+      const Eigen::Vector3d seg = origin(*to) - origin(*from);
+      if (seg.norm() < 0.005) continue;  // frames (nearly) coincide: no direction to compare with
+      const double cosv = forward(res[i]).dot(seg.normalized());
+      if (cosv < 0.3)
+        fail_input(res[i].spec->where,
+                   "forward: should point down the finger, from " + m.links[from->frame_link].name + " toward " +
+                       m.links[to->frame_link].name + ", but its cosine with that direction is " + fmt(cosv) +
+                       (cosv < -0.5 ? " (flip its sign)" : " (is it the closing axis, or the axis of another link's frame?)"));
+    }
+    // The wrist's forward points from the thumb's base toward the other digits' bases: up the palm on a hand,
+    // across it on a gripper (cosine >= 0.83 on the nine shipped hands). Without a thumb, from the palm's middle
+    // (the centre of the wrist links' geometry box) toward the digits' bases.
+    Eigen::AlignedBox3d palm;
+    for (int k : res[0].links)
+      for (const auto& v : m.links[size_t(k)].geometry().vertices) palm.extend(ws.link[size_t(k)] * v);
+    if (n_bases > 0 && (has_thumb || !palm.isEmpty())) {
+      const Eigen::Vector3d d = bases / n_bases - (has_thumb ? thumb_base : palm.center());
+      const double cosv = d.norm() > 1e-6 ? forward(res[0]).dot(d.normalized()) : 1;
+      if (cosv < 0.3)
+        fail_input(res[0].spec->where, std::string("forward: should point from ") +
+                                           (has_thumb ? "the thumb's base" : "the palm's middle") +
+                                           " toward the other fingers' bases, but its cosine with that direction is " +
+                                           fmt(cosv) + (cosv < -0.5 ? " (flip its sign)" : ""));
+    }
   }
 
   // 3. Parts of the functional hand: annotated parts (FPA) or one node per link with geometry (no-FPA).
@@ -242,6 +298,8 @@ FunctionalHand build_functional(const HandModel& m, const Annotation& a, const F
   // 5. Closing rule per dof, from the annotated closing axes (independent of the ablation switches).
   fh.roles.assign(m.dof(), JointRole{});
   Eigen::Vector3d palm_closing = ws.link[res[0].frame_link].R * res[0].axes.col(1);
+  std::set<const PartSpec*> palm_checked;  // parts that decided a closing joint
+  std::vector<const PartSpec*> away;       // ... of them, those closing away from the palm side
   for (int d = 0; d < m.dof(); ++d) {
     // Parts moved by d, nearest first (the topological order of links follows the chain).
     std::vector<std::pair<int, const Resolved*>> moved;
@@ -272,16 +330,43 @@ FunctionalHand build_functional(const HandModel& m, const Annotation& a, const F
     if (v.norm() < 1e-9 || twist || std::abs(v.dot(l)) > std::abs(v.dot(c))) continue;
     role.abduction = false;
     role.closing_sign = v.dot(c) > 0 ? 1 : -1;
+    // Each part the joint moves along its closing axis votes for the joint's closing sign. A part against the
+    // majority has the wrong sign; in a tie, the one whose closing points further from the palm side.
+    struct Vote {
+      const Resolved* part;
+      int sign;
+      double palm_cos;
+    };
+    std::vector<Vote> votes{{&own, role.closing_sign, c.dot(palm_closing)}};
     for (size_t j = 1; j < moved.size(); ++j) {
       Eigen::Vector3d vj, cj, lj;
       motion(*moved[j].second, vj, cj, lj);
-      if (std::abs(vj.dot(cj)) > 0.5 * vj.norm() && (vj.dot(cj) > 0 ? 1 : -1) != role.closing_sign)
-        fail_input(moved[j].second->spec->where,
-                   std::string("closing: disagrees with the closing motion of joint '") + m.dof_names[d] +
-                       "', which closes part " + slots()[own.spec->slot].name + " the other way");
+      if (std::abs(vj.dot(cj)) > 0.5 * vj.norm()) votes.push_back({moved[j].second, vj.dot(cj) > 0 ? 1 : -1, cj.dot(palm_closing)});
     }
-    if (c.dot(palm_closing) < -0.5)
-      fail_input(own.spec->where, "closing: points away from the palm (closing of the wrist part); flip its sign");
+    int sum = 0;
+    for (const auto& vote : votes) sum += vote.sign;
+    if (std::abs(sum) != int(votes.size())) {
+      int majority = sum > 0 ? 1 : -1;
+      if (sum == 0) {
+        const auto best = std::max_element(votes.begin(), votes.end(), [](auto& x, auto& y) { return x.palm_cos < y.palm_cos; });
+        majority = best->sign;
+      }
+      const auto wrong = std::find_if(votes.begin(), votes.end(), [&](auto& x) { return x.sign != majority; });
+      fail_input(wrong->part->spec->where,
+                 std::string("closing: joint '") + m.dof_names[d] + "' moves this part against its closing axis but " +
+                     std::to_string(std::count_if(votes.begin(), votes.end(), [&](auto& x) { return x.sign == majority; })) +
+                     " other part(s) of the finger along theirs; flip its sign");
+    }
+    palm_checked.insert(own.spec);
+    if (c.dot(palm_closing) < -0.5 && std::find(away.begin(), away.end(), own.spec) == away.end()) away.push_back(own.spec);
+  }
+  // Finger parts that close away from the palm side: the wrist's closing is wrong when most do, else theirs.
+  if (!away.empty()) {
+    if (away.size() >= 2 && 2 * away.size() >= palm_checked.size())
+      fail_input(res[0].spec->where, "closing: " + std::to_string(away.size()) + " of the " +
+                                         std::to_string(palm_checked.size()) +
+                                         " finger parts that close point away from this palm side; flip the wrist's closing");
+    fail_input(away.front()->where, "closing: points away from the palm (closing of the wrist part); flip its sign");
   }
   return fh;
 }

@@ -1,5 +1,8 @@
 #include "models/hand/hand_render.hpp"
 
+#include <algorithm>
+#include <utility>
+
 #include <opencv2/imgproc.hpp>
 
 #include "models/render/canvas.hpp"
@@ -57,6 +60,45 @@ cv::Mat render_functional_hand(const HandModel& m, const FunctionalHand& fh, con
     x += 80;
   }
   cv::putText(out, "axes: forward red, closing green, lateral blue; dots: interaction regions", cv::Point(x + 10, y),
+              cv::FONT_HERSHEY_SIMPLEX, 0.4, {30, 30, 30}, 1, cv::LINE_AA);
+  return out;
+}
+
+cv::Mat render_link_frames(const HandModel& m, const Eigen::VectorXd& q, int size) {
+  FkWorkspace ws(m);
+  forward_kinematics(m, Pose::identity(), q, ws);
+  Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e300), hi = -lo;
+  for (size_t k = 0; k < m.links.size(); ++k) {
+    lo = lo.cwiseMin(ws.link[k].t), hi = hi.cwiseMax(ws.link[k].t);
+    for (const auto& v : m.links[k].visual.vertices) {
+      Eigen::Vector3d w = ws.link[k] * v;
+      lo = lo.cwiseMin(w), hi = hi.cwiseMax(w);
+    }
+  }
+  const double axis_len = 0.06 * std::max((hi - lo).norm(), 1e-3);
+  std::vector<cv::Mat> views;
+  // Canvas::look puts the viewer on the -dir side: these views are from +x, +y and +z.
+  const std::pair<Eigen::Vector3d, const char*> dirs[] = {{-Eigen::Vector3d::UnitX(), "from +x"},
+                                                          {-Eigen::Vector3d::UnitY(), "from +y"},
+                                                          {-Eigen::Vector3d::UnitZ(), "from +z"}};
+  for (const auto& [dir, title] : dirs) {
+    const Eigen::Vector3d up = dir.z() != 0 ? Eigen::Vector3d::UnitY() : Eigen::Vector3d::UnitZ();
+    Canvas cv(size, size, Canvas::look(dir, up), lo, hi);
+    for (size_t k = 0; k < m.links.size(); ++k)
+      cv.triangles(m.links[k].visual.vertices, m.links[k].visual.triangles, ws.link[k], {215, 215, 215});
+    for (size_t k = 0; k < m.links.size(); ++k) {
+      const Pose& P = ws.link[k];
+      cv.line(P.t, P.t + axis_len * P.R.col(0), {0, 0, 230});
+      cv.line(P.t, P.t + axis_len * P.R.col(1), {0, 170, 0});
+      cv.line(P.t, P.t + axis_len * P.R.col(2), {230, 60, 0});
+    }
+    for (size_t k = 0; k < m.links.size(); ++k) cv.label(ws.link[k].t, std::to_string(k));
+    cv.text(std::string("view ") + title, 8, 18);
+    views.push_back(cv.image().clone());
+  }
+  cv::Mat out;
+  cv::hconcat(views, out);
+  cv::putText(out, m.name + ": link axes x red, y green, z blue, in the open pose; numbers: link index", cv::Point(8, out.rows - 10),
               cv::FONT_HERSHEY_SIMPLEX, 0.4, {30, 30, 30}, 1, cv::LINE_AA);
   return out;
 }

@@ -12,4 +12,9 @@ namespace funco {
 cv::Mat render_functional_hand(const HandModel& m, const FunctionalHand& fh, const Eigen::VectorXd& q,
                                int view_size = 480);
 
+// The URDF's link frames at q, before any annotation exists: links grey, every link's x (red), y (green) and z
+// (blue) axes at its origin, labelled with its index (the numbers `funco annotate --frames` prints); views from
+// the root frame's +x, +y and +z.
+cv::Mat render_link_frames(const HandModel& m, const Eigen::VectorXd& q, int view_size = 480);
+
 }  // namespace funco

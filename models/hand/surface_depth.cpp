@@ -111,7 +111,8 @@ size_t SurfaceDepth::hand_points() const {
   return n;
 }
 
-Penetration SurfaceDepth::measure(const Pose& T_w, const Eigen::VectorXd& q, const std::vector<int>& links) const {
+Penetration SurfaceDepth::measure(const Pose& T_w, const Eigen::VectorXd& q, const std::vector<int>& links,
+                                  double stop_above) const {
   FkWorkspace ws(hand_);
   forward_kinematics(hand_, T_w, hand_.clamp(q), ws);
   Penetration out;
@@ -125,7 +126,10 @@ Penetration SurfaceDepth::measure(const Pose& T_w, const Eigen::VectorXd& q, con
     for (const auto& p : s.points) {
       const Eigen::Vector3d x = X * p;
       if (!object_box_.contains(x)) continue;
-      if (double d = -sdf_(x); d > out.depth) out = {d, int(li), false};
+      if (double d = -sdf_(x); d > out.depth) {
+        out = {d, int(li), false};
+        if (d > stop_above) return out;
+      }
     }
     // Object surface inside the link's hull (a thin part of the object can lie wholly inside a link).
     if (!s.hull.solid()) continue;
@@ -136,7 +140,10 @@ Penetration SurfaceDepth::measure(const Pose& T_w, const Eigen::VectorXd& q, con
       const Eigen::Vector3d local = X.R.transpose() * (p - X.t);
       const double h = -s.hull.signed_distance(local);
       if (h <= out.depth) continue;  // the mesh depth is at most the hull's
-      if (double d = depth_inside(s, local, h); d > out.depth) out = {d, int(li), true};
+      if (double d = depth_inside(s, local, h); d > out.depth) {
+        out = {d, int(li), true};
+        if (d > stop_above) return out;
+      }
     }
   }
   return out;

@@ -9,6 +9,7 @@
 // concave link (a cupped palm) does not count the object resting in its hollow.
 // One measure for the evaluator's validity rule, the training-set filter, the synthesiser and the reports.
 #include <functional>
+#include <limits>
 #include <vector>
 
 #include <Eigen/Core>
@@ -36,8 +37,10 @@ class SurfaceDepth {
   // empty object mesh or a bad radius.
   SurfaceDepth(const HandModel& hand, const TriMesh& object_mesh, Sdf object_sdf, double radius = kDepthResolution);
   // The hand at (T_w, q) in the object frame; q is clamped to the joint limits, as the hand cannot leave them.
-  // links: only these links count (all when empty).
-  Penetration measure(const Pose& T_w, const Eigen::VectorXd& q, const std::vector<int>& links = {}) const;
+  // links: only these links count (all when empty). stop_above: return at the first point deeper than this (a
+  // rejection test needs no more: the depth returned is then > stop_above but not necessarily the deepest).
+  Penetration measure(const Pose& T_w, const Eigen::VectorXd& q, const std::vector<int>& links = {},
+                      double stop_above = std::numeric_limits<double>::infinity()) const;
   double radius() const { return radius_; }
   size_t hand_points() const;
   size_t object_points() const { return object_points_.size(); }

@@ -1,6 +1,7 @@
 #include "models/render/canvas.hpp"
 
 #include <algorithm>
+#include <cmath>
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -90,6 +91,11 @@ void Canvas::line(const Eigen::Vector3d& a, const Eigen::Vector3d& b, const cv::
 
 void Canvas::text(const std::string& s, int x, int y, double scale, const cv::Scalar& bgr) {
   cv::putText(img_, s, cv::Point(x, y), cv::FONT_HERSHEY_SIMPLEX, scale, bgr, 1, cv::LINE_AA);
+}
+
+void Canvas::label(const Eigen::Vector3d& world, const std::string& s, double scale, const cv::Scalar& bgr) {
+  const Eigen::Vector3d p = project(world);
+  text(s, int(std::lround(p.x())) + 3, int(std::lround(p.y())) - 3, scale, bgr);
 }
 
 cv::Scalar palette(int i) {

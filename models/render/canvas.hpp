@@ -22,6 +22,8 @@ class Canvas {
   void points(const std::vector<Eigen::Vector3d>& world, const cv::Scalar& bgr, int radius = 1);
   void line(const Eigen::Vector3d& a, const Eigen::Vector3d& b, const cv::Scalar& bgr, int thickness = 2);
   void text(const std::string& s, int x, int y, double scale = 0.45, const cv::Scalar& bgr = {30, 30, 30});
+  // Text next to a world point, drawn over everything (labels of link frames).
+  void label(const Eigen::Vector3d& world, const std::string& s, double scale = 0.35, const cv::Scalar& bgr = {30, 30, 30});
 
   const cv::Mat& image() const { return img_; }
   // A view looking along -dir with `up` toward the top of the image.

@@ -2,13 +2,16 @@
 // annotation) and `funco bench hands`.
 #include <chrono>
 #include <cstdio>
+#include <iomanip>
 #include <sstream>
 
 #include <urdf_parser/urdf_parser.h>
 
 #include "datasets/hand/hand_registry.hpp"
+#include "datasets/hand/urdf_loader.hpp"
 #include "models/hand/hand_render.hpp"
 #include "models/hand/ik.hpp"
+#include "models/hand/link_frames.hpp"
 #include "models/render/canvas.hpp"
 #include "pipeline/cli/command.hpp"
 #include "pipeline/core/io.hpp"
@@ -65,13 +68,83 @@ Registrar hands_cmd("hands", "build the functional-part tensors of hands (cached
   });
 });
 
-Registrar annotate_cmd("annotate", "validate a hand's functional annotation and render it", [](CLI::App& sub, Globals& g) {
-  static std::string hand, render;
-  static bool check = false;
-  sub.add_option("--hand", hand, "hand name or path to an annotation YAML")->required();
+std::string fmt_vec(const Eigen::Vector3d& v) {
+  std::ostringstream o;
+  o << std::showpos << std::fixed << std::setprecision(3) << "(" << v.x() << ", " << v.y() << ", " << v.z() << ")";
+  return o.str();
+}
+
+nlohmann::json vec_json(const Eigen::Vector3d& v) { return {v.x(), v.y(), v.z()}; }
+
+// `annotate --frames`: the link frames of docs/annotation.md step 2, as text (and JSON) and as a render.
+void print_link_frames(const Globals& g, const HandModel& m, const std::string& render) {
+  const Eigen::VectorXd q = open_pose(m);
+  const auto frames = link_frames(m, q);
+  std::ostringstream text;
+  text << std::fixed << std::setprecision(3);
+  nlohmann::json links = nlohmann::json::array();
+  text << m.name << " (" << m.source << "): " << frames.size() << " links, " << m.dof()
+       << " joints; open pose (every joint at 0, clamped into its limits); positions in metres, axes in the frame of "
+       << frames[0].link << "\n";
+  for (const auto& f : frames) {
+    text << "[" << f.index << "] " << f.link;
+    nlohmann::json j = {{"index", f.index}, {"link", f.link}, {"parent", f.parent}, {"origin", vec_json(f.pose.t)},
+                        {"x", vec_json(f.pose.R.col(0))}, {"y", vec_json(f.pose.R.col(1))}, {"z", vec_json(f.pose.R.col(2))}};
+    if (!f.parent.empty()) {
+      text << "  (child of " << f.parent << " by " << f.joint_type << " " << f.joint << ")";
+      j["joint"] = f.joint, j["joint_type"] = f.joint_type;
+    }
+    text << "\n    origin " << fmt_vec(f.pose.t) << "  x " << fmt_vec(f.pose.R.col(0)) << "  y " << fmt_vec(f.pose.R.col(1))
+         << "  z " << fmt_vec(f.pose.R.col(2)) << "\n";
+    if (f.dof >= 0) {
+      text << "    joint axis " << fmt_vec(f.joint_axis) << " in the link frame (" << nearest_axis(f.joint_axis) << "); q "
+           << f.q << " in [" << f.lower << ", " << f.upper << "]" << (f.clamped ? ", CLAMPED from 0" : "")
+           << (f.mimic ? " (mimics " + m.dof_names[size_t(f.dof)] + ")" : "") << "\n";
+      j["joint_axis"] = vec_json(f.joint_axis), j["q"] = f.q, j["limits"] = {f.lower, f.upper}, j["clamped"] = f.clamped;
+      if (f.mimic) j["mimics"] = m.dof_names[size_t(f.dof)];
+    }
+    if (f.has_geometry) {
+      text << "    geometry box " << fmt_vec(f.extent_lo) << " .. " << fmt_vec(f.extent_hi) << " (link frame)\n";
+      j["geometry_box"] = {vec_json(f.extent_lo), vec_json(f.extent_hi)};
+    }
+    if (f.has_child) {
+      double c = 0;
+      const std::string a = nearest_axis(f.child_offset, &c);
+      text << "    child origin " << fmt_vec(f.child_offset) << " (link frame)";
+      if (a.empty()) text << ": at this link's origin\n";
+      else text << ": along " << a << ", cos " << std::setprecision(2) << c << std::setprecision(3) << "\n";
+      j["child_offset"] = vec_json(f.child_offset);
+    }
+    links.push_back(std::move(j));
+  }
+  if (!render.empty()) {
+    write_png(render, render_link_frames(m, q));
+    text << "render: " << render << "\n";
+  }
+  emit(g, {{"hand", m.name}, {"source", m.source}, {"links", links}, {"render", render}}, text.str());
+}
+
+Registrar annotate_cmd("annotate", "validate a hand's functional annotation and render it; --frames: the URDF's link frames",
+                       [](CLI::App& sub, Globals& g) {
+  static std::string hand, render, urdf;
+  static bool check = false, frames = false;
+  auto* hand_opt = sub.add_option("--hand", hand, "hand name or path to an annotation YAML");
+  auto* urdf_opt = sub.add_option("--urdf", urdf, "with --frames: a URDF before any annotation exists");
+  hand_opt->excludes(urdf_opt);
   sub.add_flag("--check", check, "validate the annotation (errors name file, part and field)");
+  sub.add_flag("--frames", frames, "print every link's frame, joint axis, geometry box and child offset in the open pose "
+                                   "(docs/annotation.md step 2); --render draws the link axes");
   sub.add_option("--render", render, "write a PNG with parts coloured, regions and frames drawn");
   sub.callback([&g] {
+    if (hand.empty() && urdf.empty()) throw InputError("annotate: give --hand H (or --urdf PATH with --frames)");
+    if (!urdf.empty()) {
+      if (!frames) throw InputError("annotate --urdf: only with --frames (an annotation is checked with --hand)");
+      return print_link_frames(g, load_hand_urdf(urdf), render);
+    }
+    if (frames) {
+      if (hand == "parametric") return print_link_frames(g, load_hand(fs::path(), hand).model, render);
+      return print_link_frames(g, load_hand_urdf(hand_urdf_path(data_for(g, {hand}), hand)), render);
+    }
     LoadedHand h = load_hand(data_for(g, {hand}), hand);
     const auto& fh = h.functional;
     nlohmann::json parts = nlohmann::json::array(), joints = nlohmann::json::array();

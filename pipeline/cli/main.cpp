@@ -2,6 +2,7 @@
 #include <cstdio>
 #include <iostream>
 
+#include "datasets/hand/hand_registry.hpp"
 #include "pipeline/cli/command.hpp"
 #include "pipeline/core/error.hpp"
 #include "pipeline/core/paths.hpp"
@@ -40,6 +41,15 @@ int main(int argc, char** argv) {
   app.add_option("--cache", g.cache, "cache folder (default $FUNCO_CACHE, else ./cache)");
   app.add_flag("--json", g.json, "print the result as one JSON object on stdout");
   app.add_option("--jobs,-j", g.jobs, "worker threads (default: all cores)");
+  // Applied as parsed, before any command runs; repeatable, searched before $FUNCO_ANNOTATIONS and the shipped folder.
+  app.add_option_function<std::vector<std::string>>(
+         "--annotations",
+         [](const std::vector<std::string>& dirs) {
+           for (const auto& d : dirs) funco::add_annotation_dir(d);
+         },
+         "a folder of hand annotations (<hand>.yaml), searched before $FUNCO_ANNOTATIONS (colon-separated) and the "
+         "shipped datasets/annotations; repeatable")
+      ->trigger_on_parse();
   app.require_subcommand(1);
   auto& list = commands();
   std::sort(list.begin(), list.end(), [](auto& a, auto& b) { return a.name < b.name; });

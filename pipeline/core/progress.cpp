@@ -34,6 +34,14 @@ void Progress::tick(size_t n) {
   }
 }
 
+void Progress::resume(size_t n) {
+  {
+    std::lock_guard lock(mu_);
+    resumed_ += n;
+  }
+  tick(n);
+}
+
 void Progress::finish() {
   std::lock_guard lock(mu_);
   if (finished_) return;
@@ -52,7 +60,8 @@ static std::string clock_str(double s) {
 
 void Progress::draw(size_t done, bool final) {
   double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
-  double rate = elapsed > 0 ? done / elapsed : 0;
+  const size_t ran = done > resumed_ ? done - resumed_ : 0;
+  double rate = elapsed > 0 ? ran / elapsed : 0;
   double eta = rate > 0 && total_ >= done ? (total_ - done) / rate : -1;
   if (tty_) {
     const int width = 30;

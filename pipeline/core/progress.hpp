@@ -14,6 +14,8 @@ class Progress {
   Progress(std::string label, size_t total);
   ~Progress();
   void tick(size_t n = 1);
+  // n items already done before this run (a resumed stage): shown as done, left out of the rate and the ETA.
+  void resume(size_t n);
   void finish();
 
  private:
@@ -21,6 +23,7 @@ class Progress {
   std::string label_;
   size_t total_;
   std::atomic<size_t> done_{0};
+  size_t resumed_ = 0;
   std::chrono::steady_clock::time_point start_;
   std::chrono::steady_clock::time_point last_draw_{};
   size_t last_decile_ = 0;

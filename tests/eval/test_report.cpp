@@ -85,11 +85,18 @@ std::vector<ResultRecord> load_both(const Fixture& f) {
   return r;
 }
 
+TEST(Report, AltTextIsOneEscapedLine) {
+  EXPECT_EQ(markdown_alt_text("allegro / ycb+lemon: simulator error\n[CPODES ERROR]  CPode\n  at t = 3 \\ h\n"),
+            "allegro / ycb+lemon: simulator error \\[CPODES ERROR\\] CPode at t = 3 \\\\ h");
+}
+
+// A hand the split does not list ("zeta", a user's) is unseen: it lands in the "Unseen mean".
 TEST(Report, HandsAreOrderedSeenUnseenOthers) {
-  EXPECT_EQ(order_hands({"zeta", "revo2", "allegro", "parametric", "leaphand", "shadowhand", "allegro"}),
-            (std::vector<std::string>{"allegro", "shadowhand", "leaphand", "revo2", "parametric", "zeta"}));
+  EXPECT_EQ(order_hands({"zeta", "revo2", "allegro", "parametric", "leaphand", "shadowhand", "allegro", "alpha"}),
+            (std::vector<std::string>{"allegro", "shadowhand", "leaphand", "revo2", "alpha", "zeta", "parametric"}));
   EXPECT_EQ(hand_group("barrett"), HandGroup::seen);
   EXPECT_EQ(hand_group("dclaw"), HandGroup::unseen);
+  EXPECT_EQ(hand_group("zeta"), HandGroup::unseen);
   EXPECT_EQ(hand_group("parametric"), HandGroup::other);
 }
 

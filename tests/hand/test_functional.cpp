@@ -4,6 +4,7 @@
 #include "datasets/hand/hand_registry.hpp"
 #include "datasets/hand/procedural.hpp"
 #include "pipeline/core/error.hpp"
+#include "pipeline/core/io.hpp"
 #include "tests/support/support.hpp"
 
 using namespace funco;
@@ -214,4 +215,45 @@ TEST(Annotation, ErrorsNameFilePartAndField) {
                 .find("h.yaml: part wrist.forward: expected a list of 3 numbers"), std::string::npos);
   EXPECT_NE(error_of([&] { parse_annotation("hand: x\nwrist: {links: [a], forward: [1,0,0], closing: [0,1,0], colour: red}\ndigits: {}", "h.yaml"); })
                 .find("unknown field 'colour'"), std::string::npos);
+}
+
+// Wrong annotations that parse and used to pass --check (issue 29), each on a real hand: the error names the part the
+// user has to edit. The shipped nine pass (all_hands above builds every one).
+TEST(Annotation, GeometryChecksNameThePartToEdit) {
+  FUNCO_REQUIRE_DATA();
+  const fs::path file = annotation_path("allegro");
+  const std::string yaml = read_file(file);
+  HandModel m = load_hand(test::data_dir(), "allegro").model;
+  auto error = [&](const std::string& text) {
+    return error_of([&] { build_functional(m, parse_annotation(text, "allegro.yaml")); });
+  };
+  EXPECT_EQ(error(yaml), "(no error)");
+  const std::string wrist = "wrist:\n  links: [base_link]\n  forward: [0, 0, 1]\n  closing: [1, 0, 0]\n";
+
+  // The wrist's forward flipped: the hand would be generated upside down (0 of 180 grasps held).
+  std::string e = error(with_replaced(yaml, wrist, "wrist:\n  links: [base_link]\n  forward: [0, 0, -1]\n  closing: [1, 0, 0]\n"));
+  EXPECT_NE(e.find("part wrist: forward: should point from the thumb's base toward the other fingers' bases"), std::string::npos) << e;
+
+  // Forward and closing swapped on every proximal link.
+  std::string swapped = yaml;
+  for (const char* link : {"link_1.0", "link_5.0", "link_9.0", "link_14.0"})
+    swapped = with_replaced(swapped, std::string("proximal: [") + link + "]",
+                            std::string("proximal: {links: [") + link + "], forward: [1, 0, 0], closing: [0, 0, 1]}");
+  e = error(swapped);
+  EXPECT_NE(e.find("proximal: forward: should point down the finger"), std::string::npos) << e;
+
+  // A wrong closing sign on one part (index distal) is that part's error, not the next one's.
+  e = error(with_replaced(yaml, "distal: [link_3.0]", "distal: {links: [link_3.0], closing: [-1, 0, 0]}"));
+  EXPECT_NE(e.find("part index_distal: closing:"), std::string::npos) << e;
+  e = error(with_replaced(yaml, "proximal: [link_5.0]", "proximal: {links: [link_5.0], closing: [-1, 0, 0]}"));
+  EXPECT_NE(e.find("part middle_proximal: closing:"), std::string::npos) << e;
+
+  // The wrist's closing flipped is the wrist's error, not the thumb's (nor the index's after "fixing" the thumb).
+  e = error(with_replaced(yaml, wrist, "wrist:\n  links: [base_link]\n  forward: [0, 0, 1]\n  closing: [-1, 0, 0]\n"));
+  EXPECT_NE(e.find("part wrist: closing:"), std::string::npos) << e;
+
+  // A link of the URDF that the loader removed (D(R,O)'s virtual wrist chain) is named as such.
+  e = error(with_replaced(yaml, "links: [base_link]", "links: [virtual_link_yaw]"));
+  EXPECT_NE(e.find("unknown link 'virtual_link_yaw'"), std::string::npos) << e;
+  EXPECT_NE(e.find("virtual wrist links, which are removed: the hand starts at link 'base_link'"), std::string::npos) << e;
 }

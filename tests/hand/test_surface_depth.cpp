@@ -91,6 +91,14 @@ TEST(SurfaceDepth, MatchesABruteForceOverDenseRandomSamplesWithinTheRadius) {
     Penetration p = depth.measure(T, q);
     // The hand side alone covers its surfaces within the radius; the object side can only add depth.
     EXPECT_GE(p.depth, brute - depth.radius()) << k;
+    // A rejection test (stop_above) gives the same verdict; below the bound it is the full measure.
+    for (double bound : {0.0, 0.002, 0.004, 1.0}) {
+      Penetration early = depth.measure(T, q, {}, bound);
+      EXPECT_EQ(early.depth > bound, p.depth > bound) << k << " " << bound;
+      if (p.depth <= bound) {
+        EXPECT_EQ(early.depth, p.depth) << k;
+      }
+    }
     deep_cases += brute > 0.003;
   }
   EXPECT_GE(deep_cases, 3);  // the poses did overlap

@@ -1,6 +1,8 @@
 // The grasps stage: synthesise + filter per hand x object, resumable round by round; the set statistics.
 #include <gtest/gtest.h>
 
+#include <set>
+
 #include "datasets/grasps/grasp_set.hpp"
 #include "eval/perturb.hpp"
 #include "pipeline/core/io.hpp"
@@ -81,6 +83,53 @@ TEST(GraspsStage, FreshCacheResumesFromAWrittenSet) {
   other.seed = 6;  // another key
   other.resume_from = set;
   EXPECT_FALSE(run_grasps_stage(make_temp_dir("grasps_resume_d"), {}, other).pairs[0].resumed);
+}
+
+// After a simulator or synthesiser change a set is re-filtered (`grasps --filter`) and topped up: the filtered set's
+// pairs carry their counters over, the new rounds are numbered after the old ones (no candidate repeats), and the
+// old key is recorded. The unfiltered old set is not resumed under the new key.
+TEST(GraspsStage, ARefilteredSetIsCarriedOverAndToppedUp) {
+  auto old_options = box_options(1);
+  old_options.synth.max_palm_distance = 0.04;  // "the synthesiser of an earlier version"
+  fs::path dir = make_temp_dir("grasps_carry");
+  auto first = run_grasps_stage(dir / "cache_a", {}, old_options);
+  ASSERT_FALSE(first.survivors.empty());
+  write_stage_grasp_set(dir / "old.fgs", first, old_options);
+  auto filtered = filter_grasp_file(dir / "cache_a", {}, dir / "old.fgs", {}, {}, {}, dir / "refiltered.fgs", 0);
+  const auto carried = grasps::read_grasp_set(dir / "refiltered.fgs");
+  ASSERT_EQ(carried.manifest.extra.at("stage_pairs").size(), 1u);
+  EXPECT_EQ(carried.manifest.extra["stage_pairs"][0]["survivors"], filtered["survivors"]);
+
+  auto o = box_options(100);
+  o.resume_from = dir / "old.fgs";
+  EXPECT_FALSE(run_grasps_stage(dir / "cache_b", {}, o).pairs[0].resumed);
+
+  o.resume_from = dir / "refiltered.fgs";
+  auto topped = run_grasps_stage(dir / "cache_c", {}, o);
+  const PairProgress& p = topped.pairs[0];
+  EXPECT_TRUE(p.resumed);
+  EXPECT_EQ(p.carried_from, first.pairs[0].key);
+  EXPECT_NE(p.key, first.pairs[0].key);
+  EXPECT_EQ(p.candidates, 12);
+  EXPECT_EQ(p.rounds, 3);
+  ASSERT_GE(topped.survivors.size(), carried.records.size());
+  std::set<int64_t> seeds;
+  for (size_t i = 0; i < topped.survivors.size(); ++i) {
+    if (i < carried.records.size()) {
+      EXPECT_EQ(topped.survivors[i].seed, carried.records[i].seed);
+    }
+    ASSERT_TRUE(topped.survivors[i].seed.has_value());
+    EXPECT_TRUE(seeds.insert(*topped.survivors[i].seed).second) << "a candidate synthesised twice";
+  }
+  // The topped-up set records the provenance and resumes under the new key as any stage set.
+  write_stage_grasp_set(dir / "new.fgs", topped, o);
+  EXPECT_EQ(grasps::read_grasp_set(dir / "new.fgs").manifest.extra["pairs"][0]["carried_from"], first.pairs[0].key);
+  o.resume_from = dir / "new.fgs";
+  auto again = run_grasps_stage(dir / "cache_d", {}, o);
+  EXPECT_TRUE(again.pairs[0].resumed);
+  EXPECT_FALSE(again.pairs[0].ran);
+  EXPECT_EQ(again.pairs[0].carried_from, first.pairs[0].key);
+  fs::remove_all(dir);
 }
 
 TEST(GraspsStage, DamagedPairCacheIsRebuilt) {
