@@ -1,5 +1,6 @@
 #include "stages/simulate.hpp"
 
+#include <algorithm>
 #include <map>
 
 #include "datasets/hand/hand_registry.hpp"
@@ -76,6 +77,14 @@ std::vector<eval::SimResult> simulate_records(const fs::path& cache_root, const 
         fail_input(where, "record " + std::to_string(i + 1) + ": hand '" + hand + "' has " +
                               std::to_string(h.model.dof()) + " joints, the record gives " +
                               std::to_string(records[i].q.size()));
+      // Joints far outside their limits are not a pose of this hand (the simulator clamps, which would hide it).
+      for (int d = 0; d < h.model.dof(); ++d) {
+        const double lo = h.model.lower[d], hi = h.model.upper[d], slack = std::max(0.5, 0.5 * (hi - lo));
+        if (records[i].q[d] < lo - slack || records[i].q[d] > hi + slack)
+          fail_input(where, "record " + std::to_string(i + 1) + ": joint '" + h.model.dof_names[size_t(d)] + "' = " +
+                                std::to_string(records[i].q[d]) + " is far outside its limits [" + std::to_string(lo) +
+                                ", " + std::to_string(hi) + "]");
+      }
       in.push_back({Pose::from(records[i].T_w), records[i].q});
     }
     auto r = eval::evaluate_grasps(*sim, in, jobs, hand + "/" + object + (engine == "simbody" ? "" : " (" + engine + ")"));

@@ -69,3 +69,13 @@ funco_cli_test(annotations_not_a_folder 2 "--annotations /nonexistent/dir: not a
 funco_cli_test(annotate_frames 0 "CLAMPED from 0|open pose" annotate --hand parametric --frames)
 funco_cli_test(annotate_needs_hand 2 "give --hand H" annotate --check)
 funco_cli_test(annotate_urdf_needs_frames 2 "only with --frames" annotate --urdf /nonexistent/h.urdf --check)
+# Numeric options outside any sane range are refused by name (exit 2), before work is done.
+funco_cli_test(jobs_negative 2 "--jobs" --jobs -1 hands --hand parametric)
+funco_cli_test(jobs_huge 2 "--jobs" --jobs 100000000 hands --hand parametric)
+funco_cli_test(train_epochs_negative 2 "--epochs" train --epochs -1 --grasps x.csv)
+funco_cli_test(train_lr_negative 2 "--lr" train --lr -1 --grasps x.csv)
+funco_cli_test(train_batch_zero 2 "--batch" train --batch 0 --grasps x.csv)
+funco_cli_test(generate_n_huge 2 "--n" generate --hand parametric --n 2000000000 --out x.csv)
+funco_cli_test(synth_n_huge 2 "--n" synth --hand parametric --object box --n 3000000000 --out x.csv)
+funco_cli_test(synth_seed_negative 2 "--seed" synth --hand parametric --object box --seed -1 --out x.csv)
+funco_cli_test(eval_perturb_huge 2 "--perturb-wrist" eval --grasps x.csv --perturb-wrist 1e100)

@@ -122,7 +122,11 @@ std::string encode_grasp_set(const std::vector<GraspRecord>& records, GraspSetMa
 
 GraspSet decode_grasp_set(std::string_view bytes, const std::string& where) {
   Header h = parse_header(bytes, where);
-  if (h.raw_size > (uint64_t(1) << 36)) throw CorruptCache(where + ": implausible payload size");
+  // deflate expands at most 1032:1, so a size field beyond that (it is outside the checksum) is damage, and is
+  // refused before it is allocated.
+  if (h.raw_size > uint64_t(h.packed.size()) * 1032 + 1024)
+    throw CorruptCache(where + ": implausible payload size (" + std::to_string(h.raw_size) + " bytes from " +
+                       std::to_string(h.packed.size()) + " compressed)");
   std::string raw(size_t(h.raw_size), '\0');
   uLongf len = uLongf(h.raw_size);
   int rc = uncompress(reinterpret_cast<Bytef*>(raw.data()), &len, reinterpret_cast<const Bytef*>(h.packed.data()), uLong(h.packed.size()));

@@ -56,6 +56,9 @@ void validate(const GraspRecord& r, const std::string& where) {
   if (!r.T_w.matrix().allFinite()) fail_input(where, "wrist pose has NaN/Inf");
   if (!r.q.allFinite()) fail_input(where, "joint vector has NaN/Inf");
   if (r.score && !std::isfinite(*r.score)) fail_input(where, "score is NaN/Inf");
+  if (r.T_w.translation().norm() > kMaxWristDistance)
+    fail_input(where, "wrist " + std::to_string(r.T_w.translation().norm()) + " m from the object's origin (more than " +
+                          std::to_string(int(kMaxWristDistance)) + " m: not a grasp)");
   const Eigen::Matrix3d R = r.T_w.linear();
   double err = (R.transpose() * R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff();
   if (err > 1e-6 || R.determinant() < 0) fail_input(where, "wrist rotation is not a proper rotation (orthonormality error " + std::to_string(err) + ")");

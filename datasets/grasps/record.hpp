@@ -49,5 +49,7 @@ void require_hand_layout(const std::vector<GraspRecord>& records, const std::str
 // Checks a record is usable: names non-empty and free of separators (',', '"', whitespace), all numbers
 // finite, rotation orthonormal. InputError prefixed by `where`.
 void validate(const GraspRecord& r, const std::string& where);
+// Farther than this from the object's origin a wrist pose is not a grasp (object frames are centred on the object).
+constexpr double kMaxWristDistance = 10.0;  // m
 
 }  // namespace funco::grasps

@@ -2,6 +2,7 @@
 
 #include <charconv>
 #include <cmath>
+#include <cstdlib>
 #include <map>
 
 #include <nlohmann/json.hpp>
@@ -77,7 +78,9 @@ double parse_double(std::string_view s, const std::string& where) {
   auto r = std::from_chars(s.data(), s.data() + s.size(), v);
   if (s.empty() || r.ec == std::errc::invalid_argument || r.ptr != s.data() + s.size())
     fail_input(where, "not a number: '" + std::string(s) + "'");
-  if (r.ec == std::errc::result_out_of_range && std::fabs(v) > 1) fail_input(where, "number out of range: '" + std::string(s) + "'");
+  // Out of range leaves v untouched: strtod tells overflow (refused) from underflow (a value that is 0 here).
+  if (r.ec == std::errc::result_out_of_range && std::fabs(std::strtod(std::string(s).c_str(), nullptr)) > 1)
+    fail_input(where, "number out of range: '" + std::string(s) + "'");
   if (!std::isfinite(v)) fail_input(where, "NaN/Inf value '" + std::string(s) + "'");
   return v;
 }

@@ -2,7 +2,7 @@
 
 #include <algorithm>
 #include <map>
-#include <regex>
+#include <cctype>
 #include <set>
 
 #include <console_bridge/console.h>
@@ -25,14 +25,41 @@ Pose to_pose(const urdf::Pose& p) {
 }
 
 // Joint names in declaration order (urdfdom keeps joints in a name-sorted map, but D(R,O)'s q layout
-// and our topological order follow the file's order, like pytorch_kinematics).
+// and our topological order follow the file's order, like pytorch_kinematics). A plain scan, not std::regex, whose
+// backtracking overflows the stack on a long comment.
 std::vector<std::string> joint_declaration_order(const std::string& xml) {
-  std::string text = std::regex_replace(xml, std::regex("<!--[\\s\\S]*?-->"), "");
   std::vector<std::string> names;
   std::set<std::string> seen;  // <transmission> blocks name joints again
-  std::regex re("<joint\\b[^>]*?\\bname\\s*=\\s*\"([^\"]*)\"");
-  for (std::sregex_iterator it(text.begin(), text.end(), re), end; it != end; ++it)
-    if (seen.insert((*it)[1]).second) names.push_back((*it)[1]);
+  for (size_t at = 0; (at = xml.find('<', at)) != std::string::npos;) {
+    if (xml.compare(at, 4, "<!--") == 0) {
+      const size_t end = xml.find("-->", at + 4);
+      if (end == std::string::npos) break;
+      at = end + 3;
+      continue;
+    }
+    const size_t tag_end = xml.find('>', at);
+    if (tag_end == std::string::npos) break;
+    const bool joint = xml.compare(at, 6, "<joint") == 0 && at + 6 < xml.size() &&
+                       (std::isspace(static_cast<unsigned char>(xml[at + 6])) || xml[at + 6] == '>' || xml[at + 6] == '/');
+    if (joint) {
+      // name = "..." inside the tag, the attribute name standing on its own.
+      for (size_t n = xml.find("name", at + 6); n != std::string::npos && n < tag_end; n = xml.find("name", n + 4)) {
+        if (!std::isspace(static_cast<unsigned char>(xml[n - 1]))) continue;
+        size_t k = n + 4;
+        while (k < tag_end && std::isspace(static_cast<unsigned char>(xml[k]))) ++k;
+        if (k >= tag_end || xml[k] != '=') continue;
+        ++k;
+        while (k < tag_end && std::isspace(static_cast<unsigned char>(xml[k]))) ++k;
+        if (k >= tag_end || (xml[k] != '"' && xml[k] != '\'')) continue;
+        const size_t close = xml.find(xml[k], k + 1);
+        if (close == std::string::npos || close > tag_end) break;
+        std::string name = xml.substr(k + 1, close - k - 1);
+        if (seen.insert(name).second) names.push_back(std::move(name));
+        break;
+      }
+    }
+    at = tag_end + 1;
+  }
   return names;
 }
 
@@ -169,6 +196,7 @@ HandModel load_hand_urdf_string(const std::string& xml, const fs::path& base_dir
   // Depth-first traversal from the root: topological order and D(R,O)'s joint order at once.
   std::vector<std::pair<std::string, urdf::JointConstSharedPtr>> stack{{root_name, nullptr}};
   std::vector<int> parent_of_stack{-1};
+  std::set<std::string> visited;
   while (!stack.empty()) {
     auto [link_name, joint] = stack.back();
     int parent = parent_of_stack.back();
@@ -176,6 +204,8 @@ HandModel load_hand_urdf_string(const std::string& xml, const fs::path& base_dir
     parent_of_stack.pop_back();
     auto ul = model->getLink(link_name);
     if (!ul) fail_input(where, "link '" + link_name + "' referenced by a joint is not defined");
+    if (!visited.insert(link_name).second)
+      fail_input(where, "link '" + link_name + "' is reached twice from the root (a joint cycle, or two parents)");
     Link l;
     l.name = link_name;
     l.parent = parent;

@@ -339,10 +339,13 @@ class Unpickler {
     // Zero strides let a view be larger than its storage; cap that so a hostile file cannot ask for terabytes.
     if (count > numel * 16 + 1024) fail("tensor view of " + std::to_string(count) + " elements over a storage of " + std::to_string(numel));
     if (t.storage_offset < 0) fail("negative storage offset");
+    if (t.storage_offset > numel) fail("storage offset " + std::to_string(t.storage_offset) + " past its storage of " + std::to_string(numel) + " elements");
     if (count > 0) {
       for (size_t i = 0; i < t.shape.size(); ++i) {
         if (t.strides[i] > numel) fail("tensor stride out of range");
-        last += (t.shape[i] - 1) * t.strides[i];
+        int64_t span = 0;  // checked: a hostile size x stride must not wrap around
+        if (__builtin_mul_overflow(t.shape[i] - 1, t.strides[i], &span) || __builtin_add_overflow(last, span, &last))
+          fail("tensor view out of range");
       }
       if (last >= numel)
         fail("tensor view (offset " + std::to_string(t.storage_offset) + ", size " + t.shape_str() +
@@ -350,6 +353,9 @@ class Unpickler {
     }
     const std::string& src = load_(t.storage_key);
     size_t es = dtype_size(t.dtype);
+    if (count > 0 && size_t(last + 1) > src.size() / es)
+      fail("storage '" + t.storage_key + "' holds " + std::to_string(src.size() / es) + " elements, the view reaches element " +
+           std::to_string(last));
     t.bytes.resize(size_t(count) * es);
     // Odometer over the view: copies element by element, contiguous runs by memcpy.
     size_t nd = t.shape.size();

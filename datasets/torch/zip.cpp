@@ -165,7 +165,10 @@ std::string Reader::read(const Entry& e) const {
   if (e.method == 0) {
     out.assign(raw);
   } else {
-    if (e.size > (uint64_t(1) << 40)) fail_input(where_, "zip entry '" + e.name + "' claims an implausible size");
+    // deflate expands at most 1032:1: a larger claim is damage, refused before it is allocated.
+    if (e.size > uint64_t(raw.size()) * 1032 + 1024)
+      fail_input(where_, "zip entry '" + e.name + "' claims " + std::to_string(e.size) + " bytes from " +
+                             std::to_string(raw.size()) + " compressed (implausible)");
     out.resize(size_t(e.size));
     z_stream zs{};
     if (inflateInit2(&zs, -MAX_WBITS) != Z_OK) throw std::runtime_error("zlib inflateInit2 failed");

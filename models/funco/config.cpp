@@ -65,6 +65,20 @@ void FuncoConfig::validate() const {
   need(lr > 0 && lr_step > 0 && lr_gamma > 0 && epochs >= 0, "lr, lr_step, lr_gamma must be positive");
   need(ema >= 0 && ema < 1, "ema must be in [0, 1)");
   need(batch > 0 && timesteps_per_grasp > 0 && surface_points > 0 && clip >= 0, "batch, timesteps_per_grasp, surface_points must be positive");
+  // Upper bounds far above any real model (the paper's is 12.8 M parameters), so that a damaged or hostile
+  // config is refused instead of allocating terabytes.
+  need(node_dim <= 8192 && heads <= 256 && rel_dim <= 8192 && units <= 256 && ffn_mult <= 64 && mp_layers <= 256,
+       "node_dim <= 8192, heads <= 256, rel_dim <= 8192, units <= 256, ffn_mult <= 64, mp_layers <= 256");
+  need(pointnet.size() <= 64 && object_dim <= 65536, "pointnet has at most 64 layers, object_dim <= 65536");
+  for (auto w : pointnet) need(w <= 65536, "pointnet widths must be <= 65536");
+  // A rough parameter count (the square terms dominate) must stay below 2e9.
+  double params = double(units) * double(8 + 4 * ffn_mult) * double(node_dim) * double(node_dim) +
+                  double(mp_layers) * 4.0 * double(node_dim + rel_dim) * double(node_dim + rel_dim);
+  for (auto w : pointnet) params += double(w) * double(w);
+  need(params <= 2e9, "more than 2e9 parameters (node_dim, units, ffn_mult, mp_layers too large)");
+  need(T <= 100000 && max_hops <= 1024, "T <= 100000, max_hops <= 1024");
+  need(batch <= (1 << 20) && timesteps_per_grasp <= 10000 && surface_points <= (1 << 20) && epochs <= 100000,
+       "batch <= 2^20, timesteps_per_grasp <= 10000, surface_points <= 2^20, epochs <= 100000");
 }
 
 std::vector<std::string> FuncoConfig::differences(const FuncoConfig& o, std::initializer_list<ConfigPart> parts) const {

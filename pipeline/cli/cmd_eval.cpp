@@ -93,7 +93,7 @@ Registrar reg("eval", "simulate grasps with the D(R,O) protocol (Simbody; --engi
   sub.add_flag("--force", force, "simulate again even when the cached results are fresh");
   sub.add_option("--perturb-wrist", perturb_wrist,
                  "robustness probe: move every wrist this far (m) in a seeded random direction before simulating")
-      ->check(CLI::NonNegativeNumber);
+      ->check(CLI::Range(0.0, 1.0));
   sub.add_option("--hand", hand, "with --demo: hand name (registered) or 'parametric'");
   sub.add_option("--shape", shape, "with --demo: box | sphere | cylinder, or an object of the split (ycb+lemon)");
   sub.add_flag("--demo", demo, "simulate one grasp constructed by the approach seed");

@@ -78,10 +78,10 @@ Registrar gen_cmd("generate", "generate grasps: --hand H --object O|--cloud FILE
   sub.add_option("--method", method, "sweep: the records' method label (default: funco)");
   sub.add_option("--cloud", cloud, "object point cloud file (x y z per line, object frame, m)");
   sub.add_option("--name", o.name, "object id written to the records (default: the object / cloud+STEM)");
-  sub.add_option("--n", o.n, "number of grasps (one batch through the denoiser; per pair in a sweep)");
+  sub.add_option("--n", o.n, "number of grasps (one batch through the denoiser; per pair in a sweep)")->check(CLI::Range(1, 100000));
   sub.add_option("--ckpt", ckpt, "trained checkpoint (funco train ... --out DIR → DIR/last.ckpt; default: the committed one)");
   sub.add_option("--out", out, "grasp file to write (.csv, .jsonl, .fgs)");
-  sub.add_option("--seed", o.seed, "sampling seed");
+  sub.add_option("--seed", o.seed, "sampling seed")->check(CLI::NonNegativeNumber);
   sub.add_option("--ddim-steps", o.sampling.steps, "DDIM steps, at most the checkpoint's T (default: the checkpoint's, the paper's 20)");
   sub.add_option("--eta", o.sampling.eta, "DDIM η: 0 deterministic, 1 the paper's (default: the checkpoint's)")->check(CLI::Range(0.0, 1.0));
   sub.add_option("--noise-scale", o.sampling.noise_scale, "DDIM injected-noise scale (default: the checkpoint's, the paper's 0.2)")->check(CLI::NonNegativeNumber);

@@ -36,24 +36,24 @@ Registrar grasps_cmd("grasps", "training grasp set: synthesise + filter (--build
   static RobustMargin margin;
   sub.add_flag("--build", build, "synthesise and filter grasps per hand x object (resumes where it stopped)");
   sub.add_flag("--stats", stats, "counts per hand, split and object, and diversity");
-  sub.add_option("--candidates", candidates, "write N unfiltered candidates per hand x object to --out (the synthesiser baseline)");
+  sub.add_option("--candidates", candidates, "write N unfiltered candidates per hand x object to --out (the synthesiser baseline)")->check(CLI::Range(0, 100000));
   sub.add_option("--method", method, "with --candidates: the records' method label (default: synth), e.g. synth-heldout");
   sub.add_option("--merge", merge, "concatenate these grasp files into --out (e.g. a training set and held-out grasps)")->delimiter(',');
   sub.add_option("--file", file, "grasp file for --stats (default: the committed set)");
   sub.add_option("--filter", filter_file, "grasp file to filter with the simulator (.csv/.jsonl/.fgs/.pt)");
   sub.add_option("--robust-wrist", margin.wrist_m, "with --filter: keep a grasp only if it also holds with the wrist moved M metres (0: off)")
-      ->check(CLI::NonNegativeNumber);
+      ->check(CLI::Range(0.0, 1.0));
   sub.add_option("--robust-trials", margin.trials, "with --robust-wrist: random directions a grasp must hold in")
-      ->check(CLI::PositiveNumber);
+      ->check(CLI::Range(1, 1000));
   sub.add_option("--out", out, "output grasp file (.fgs/.csv/.jsonl)");
-  sub.add_option("--hands", opt.hands, "hands (default: allegro barrett shadowhand; with --filter: only these hands' records)")->delimiter(',');
+  sub.add_option("--hands", opt.hands, "hands (default: the seen hands of datasets/hand_split.yaml; with --filter: only these hands' records)")->delimiter(',');
   sub.add_option("--objects", opt.objects, "objects (default: every present object of --split; with --filter: only these)")->delimiter(',');
   sub.add_option("--split", opt.split, "object split for the default objects")->check(CLI::IsMember({"train", "validate"}));
-  sub.add_option("--target", opt.target, "filtered grasps per hand x object");
+  sub.add_option("--target", opt.target, "filtered grasps per hand x object")->check(CLI::Range(0, 100000));
   sub.add_option("--hand-target", hand_targets, "per-hand target, HAND=N (repeatable)");
-  sub.add_option("--round", opt.round, "candidates per round (the unit of resumption)");
-  sub.add_option("--max-candidates", opt.max_candidates, "candidates per hand x object at most");
-  sub.add_option("--seed", opt.seed, "generation seed");
+  sub.add_option("--round", opt.round, "candidates per round (the unit of resumption)")->check(CLI::Range(1, 10000));
+  sub.add_option("--max-candidates", opt.max_candidates, "candidates per hand x object at most")->check(CLI::Range(1, 1000000));
+  sub.add_option("--seed", opt.seed, "generation seed")->check(CLI::NonNegativeNumber);
   sub.add_option("--resume-from", opt.resume_from, "with --build: a set this stage wrote; pairs missing from the cache start from it (default: --out when it is .fgs)");
   sub.add_flag("--no-resume", no_resume, "with --build: do not start pairs from --out");
   sub.add_flag("--cached", opt.cached_only, "with --build: assemble what the cache holds, synthesise nothing");

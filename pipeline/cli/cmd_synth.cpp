@@ -77,8 +77,8 @@ Registrar reg("synth", "synthesise candidate grasps for a hand x object (--filte
   static int renders = 3;
   sub.add_option("--hand", hand, "registered hand or 'parametric'");
   sub.add_option("--object", object, "object of the split (ycb+lemon) or box | sphere | cylinder");
-  sub.add_option("--n", n, "candidates wanted");
-  sub.add_option("--seed", seed, "seed (candidates are deterministic per seed and n)");
+  sub.add_option("--n", n, "candidates wanted")->check(CLI::Range(1, 100000));
+  sub.add_option("--seed", seed, "seed (candidates are deterministic per seed and n)")->check(CLI::NonNegativeNumber);
   sub.add_option("--out", out, "grasp file to write (.csv, .jsonl, .fgs; docs/formats.md)");
   sub.add_option("--set", sets, "override an option, NAME=VALUE (SynthOptions field or energy weight name)");
   sub.add_option("--render", render_dir, "write PNGs of the first --renders written grasps into this folder");

@@ -15,8 +15,8 @@ Registrar vqvae_cmd("vqvae", "pre-train the object VQ-VAE on the train objects (
   static bool force = false, install = false;
   sub.add_option("--epochs", opt.epochs, "training epochs (each: every train object x --copies)")->check(CLI::PositiveNumber);
   sub.add_option("--copies", opt.copies, "random 512-point clouds per object per epoch")->check(CLI::PositiveNumber);
-  sub.add_option("--seed", opt.seed, "training seed");
-  sub.add_option("--lr", opt.train.lr, "Adam learning rate");
+  sub.add_option("--seed", opt.seed, "training seed")->check(CLI::NonNegativeNumber);
+  sub.add_option("--lr", opt.train.lr, "Adam learning rate")->check(CLI::PositiveNumber);
   sub.add_flag("--force", force, "retrain even when the cache is fresh");
   sub.add_flag("--install", install, "copy the checkpoint and report to models/checkpoints/");
   sub.callback([&g] {

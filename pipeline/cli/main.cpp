@@ -40,7 +40,7 @@ int main(int argc, char** argv) {
   app.add_option("--data", g.data, "data folder (default $FUNCO_DATA, else ../shared/data)");
   app.add_option("--cache", g.cache, "cache folder (default $FUNCO_CACHE, else ./cache)");
   app.add_flag("--json", g.json, "print the result as one JSON object on stdout");
-  app.add_option("--jobs,-j", g.jobs, "worker threads (default: all cores)");
+  app.add_option("--jobs,-j", g.jobs, "worker threads (default: all cores)")->check(CLI::Range(0, 1024));
   // Applied as parsed, before any command runs; repeatable, searched before $FUNCO_ANNOTATIONS and the shipped folder.
   app.add_option_function<std::vector<std::string>>(
          "--annotations",

@@ -39,11 +39,18 @@ struct Asm {
     return op('t');
   }
   // _rebuild_tensor_v2(storage(key, numel), offset, size, stride, False, OrderedDict())
-  Asm& tensor(const std::string& storage_type, const std::string& key, uint8_t numel, uint8_t offset,
+  Asm& long1(int64_t v) {  // LONG1: 8 little-endian two's-complement bytes
+    op(0x8a).u8(8);
+    for (int i = 0; i < 8; ++i) b.push_back(char((uint64_t(v) >> (8 * i)) & 0xff));
+    return *this;
+  }
+  Asm& tensor(const std::string& storage_type, const std::string& key, uint8_t numel, int64_t offset,
               std::initializer_list<uint8_t> size, std::initializer_list<uint8_t> stride) {
     global("torch._utils", "_rebuild_tensor_v2").op('(');
     op('(').str("storage").global("torch", storage_type).str(key).str("cpu").k(numel).op('t').op('Q');
-    k(offset).ints(size).ints(stride).op(0x89).global("collections", "OrderedDict").op(')').op('R');
+    if (offset >= 0 && offset < 256) k(uint8_t(offset));
+    else long1(offset);
+    ints(size).ints(stride).op(0x89).global("collections", "OrderedDict").op(')').op('R');
     return op('t').op('R');
   }
   std::string done() { return b + "."; }

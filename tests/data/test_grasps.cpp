@@ -2,6 +2,8 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <cstring>
+
 #include "tests/support/support.hpp"
 
 #include <cmath>
@@ -185,6 +187,11 @@ TEST(GraspText, CsvValidationNamesFileLineColumn) {
   expect_input_error([&] { parse_csv(h + "allegro,ycb+mug,nan,0.2,0.3,1,0,0,0,0.1\n", "g.csv"); }, {"g.csv:2:3: column 'tx'", "NaN/Inf"});
   expect_input_error([&] { parse_csv(h + "allegro,ycb+mug,0,0,0,1,0,0,0,0.1 inf\n", "g.csv"); }, {"g.csv:2:10: column 'q' (value 1)", "NaN/Inf"});
   expect_input_error([&] { parse_csv(h + "allegro,ycb+mug,0,0,0,1,0,0,0,0.1 x\n", "g.csv"); }, {"g.csv:2:10", "not a number: 'x'"});
+  // Overflow is refused (it used to read as 0); underflow is the number 0; a wrist 1e308 m away is no grasp.
+  expect_input_error([&] { parse_csv(h + "allegro,ycb+mug,1e999,0,0,1,0,0,0,0.1\n", "g.csv"); }, {"g.csv:2:3", "out of range: '1e999'"});
+  expect_input_error([&] { parse_csv(h + "allegro,ycb+mug,0,0,0,1,0,0,0,-1e999\n", "g.csv"); }, {"g.csv:2:10", "out of range"});
+  EXPECT_EQ(parse_csv(h + "allegro,ycb+mug,1e-999,0,0,1,0,0,0,0.1\n", "g.csv")[0].T_w.translation().x(), 0.0);
+  expect_input_error([&] { parse_csv(h + "allegro,ycb+mug,1e308,0,0,1,0,0,0,0.1\n", "g.csv"); }, {"g.csv:2", "not a grasp"});
   expect_input_error([&] { parse_csv(h + "allegro,ycb+mug,0,0,0,1.1,0,0,0,0.1\n", "g.csv"); }, {"g.csv:2:6", "norm 1.1"});
   // Within 1e-3 of unit norm: normalised, not rejected.
   auto r = parse_csv(h + "allegro,ycb+mug,0,0,0,0.7074,0.7074,0,0,0.1\n", "g.csv");
@@ -250,6 +257,20 @@ TEST(GraspSetBinary, RoundTripManifestAndCorruption) {
   }
   for (size_t n = 0; n < good.size(); n += 97) EXPECT_THROW(decode_grasp_set(good.substr(0, n), "cut.fgs"), CorruptCache) << n;
   EXPECT_THROW(decode_grasp_set(good + "x", "long.fgs"), CorruptCache);
+  // The uncompressed-size field (outside the checksum) set to 4.3 GB is refused before it is allocated.
+  {
+    uint64_t manifest_len = 0;
+    std::memcpy(&manifest_len, good.data() + 12, 8);
+    std::string big = good;
+    const uint64_t claim = uint64_t(4300) << 20;
+    std::memcpy(big.data() + 20 + manifest_len, &claim, 8);
+    try {
+      decode_grasp_set(big, "big.fgs");
+      FAIL() << "a 4.3 GB claim was decoded";
+    } catch (const CorruptCache& e) {
+      EXPECT_NE(std::string(e.what()).find("big.fgs: implausible payload size"), std::string::npos) << e.what();
+    }
+  }
   // Empty set.
   write_grasp_set(dir / "e.fgs", {}, {});
   EXPECT_TRUE(read_grasp_set(dir / "e.fgs").records.empty());

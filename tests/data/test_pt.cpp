@@ -217,6 +217,9 @@ TEST(Pickle, MalformedInputsNameTheProblem) {
   // Storage of 4 floats claimed as 5; view past the end; missing storage record.
   expect_input_error([&] { load_pkl(Asm().tensor("FloatStorage", "0", 5, 0, {5}, {1}).done()); }, {"storage '0' has 16 bytes"});
   expect_input_error([&] { load_pkl(Asm().tensor("FloatStorage", "0", 4, 2, {3}, {1}).done()); }, {"reaches past its storage"});
+  // An offset near 2^63 used to wrap the bounds check around (a segfault with a byte storage).
+  for (int64_t offset : {INT64_MAX - 1, INT64_MAX / 4 + 3})
+    expect_input_error([&] { load_pkl(Asm().tensor("FloatStorage", "0", 4, offset, {3}, {1}).done()); }, {"past its storage"});
   expect_input_error([&] { load_pkl(Asm().tensor("FloatStorage", "9", 4, 0, {4}, {1}).done()); }, {"missing storage record 'archive/data/9'"});
   expect_input_error([&] { load_pkl(Asm().tensor("HalfStorage", "0", 4, 0, {4}, {1}).done()); }, {"torch.HalfStorage"});
   // Not an archive / no data.pkl.

@@ -265,3 +265,31 @@ TEST(Loader, PlainMakerUrdfWithPackagePathsAndMimic) {
   for (auto& l : m.links) with_mesh += !l.visual.empty();
   EXPECT_GE(with_mesh, 11);
 }
+
+// Joint order is the file's: commented-out joints and <transmission> mentions do not count; a 200,000-character
+// comment (it overflowed the stack of the std::regex used before) is skipped.
+TEST(Loader, JointOrderSkipsCommentsAndLongCommentsAreFine) {
+  const std::string tail = R"(<link name="b"/><link name="a"/>
+    <!-- <joint name="ghost" type="revolute"><parent link="p"/><child link="a"/></joint> -->
+    <joint name="zeta" type="revolute"><parent link="p"/><child link="b"/><axis xyz="1 0 0"/><limit lower="0" upper="1" effort="1" velocity="1"/></joint>
+    <joint
+      type="revolute" name='alpha'><parent link="p"/><child link="a"/><axis xyz="0 1 0"/><limit lower="0" upper="1" effort="1" velocity="1"/></joint>
+    <transmission name="t"><joint name="zeta"/></transmission></robot>)";
+  const std::string urdf = "<robot name=\"x\"><!--" + std::string(200000, '-').replace(0, 1, " ") + " --><link name=\"p\"/>" + tail;
+  HandModel m = load_hand_urdf_string(urdf, ".", "x", "long.urdf");
+  EXPECT_EQ(m.dof_names, (std::vector<std::string>{"zeta", "alpha"}));
+}
+
+TEST(Loader, AJointCycleIsAnInputError) {
+  // urdfdom accepts a link with two parents in some versions; the loader must not loop.
+  const std::string urdf = R"(<robot name="x"><link name="p"/><link name="a"/><link name="b"/>
+    <joint name="j1" type="revolute"><parent link="p"/><child link="a"/><axis xyz="1 0 0"/><limit lower="0" upper="1" effort="1" velocity="1"/></joint>
+    <joint name="j2" type="revolute"><parent link="a"/><child link="b"/><axis xyz="1 0 0"/><limit lower="0" upper="1" effort="1" velocity="1"/></joint>
+    <joint name="j3" type="revolute"><parent link="b"/><child link="a"/><axis xyz="1 0 0"/><limit lower="0" upper="1" effort="1" velocity="1"/></joint></robot>)";
+  try {
+    load_hand_urdf_string(urdf, ".", "x", "cycle.urdf");
+    FAIL() << "a cycle loaded";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("cycle.urdf"), std::string::npos) << e.what();
+  }
+}

@@ -91,6 +91,10 @@ TEST(ModelConfig, BaseChainsOverrideInOrderAndCyclesFail) {
     EXPECT_NO_THROW(FuncoConfig::resolve(e.path().string())) << e.path();
   // "base" is a file-level key: config text from elsewhere (a checkpoint's) cannot carry one
   funco::test::expect_input_error([&] { FuncoConfig::from_json("{\"base\": \"cpu\"}", "meta"); }, {"meta", "base"});
+  // Sizes a damaged or hostile checkpoint could claim are refused before anything is allocated.
+  for (const char* bad : {"{\"node_dim\": 1048576, \"heads\": 4}", "{\"T\": 10000000000, \"ddim_steps\": 20}", "{\"units\": 100000}",
+                          "{\"node_dim\": 8192, \"units\": 256, \"heads\": 4}", "{\"pointnet\": [64, 100000000]}"})
+    funco::test::expect_input_error([&] { FuncoConfig::from_json(bad, "ckpt meta"); }, {"ckpt meta", "bad model config"});
 }
 
 TEST(ModelConfig, ParameterCounts) {
