@@ -89,12 +89,16 @@ EvalStageResult run_eval_stage(const fs::path& cache_root, const fs::path& data_
     throw InputError(grasp_file.string() + ": wrist perturbation must be a finite distance >= 0");
   if (o.engines.empty()) throw InputError("eval: no engine given");
   for (auto& e : o.engines) eval::check_engine(e);
+  // The file is hashed before and after it is parsed: a file replaced in between would key the results of the
+  // one read under the hash of the other, and poison the cache.
+  const uint64_t file_hash = hash_file(grasp_file);
   auto records = eval::perturb_wrists(read_hand_grasps(grasp_file, data_dir), o.perturb_wrist_m);
+  if (hash_file(grasp_file) != file_hash) throw InputError(grasp_file.string() + ": changed while it was being read");
   if (records.empty()) throw InputError(grasp_file.string() + ": no grasps");
   // Key: everything the simulation depends on, cheap to compute before simulating.
   eval::SimOptions opt;
   opt.filter_mode = o.filter_mode;
-  nlohmann::json key = {{"grasps", hex64(hash_file(grasp_file))}, {"filter", o.filter_mode}, {"simulator", eval::kSimulatorVersion},
+  nlohmann::json key = {{"grasps", hex64(file_hash)}, {"filter", o.filter_mode}, {"simulator", eval::kSimulatorVersion},
                         {"hands", nlohmann::json::object()}, {"objects", nlohmann::json::object()}};
   for (auto& r : records) {
     if (!key["hands"].contains(r.hand)) key["hands"][r.hand] = hand_key(data_dir, r.hand);

@@ -10,6 +10,10 @@
 
 namespace funco {
 
+// Removes the temporaries (`*.tmp.<pid>`, write_file_atomic) in `dir` whose process is gone: a killed run leaves
+// them. StageCache does this for its stage's folder when it is opened.
+void remove_stale_temporaries(const std::filesystem::path& dir);
+
 class StageCache {
  public:
   StageCache(std::filesystem::path root, std::string stage, int version);

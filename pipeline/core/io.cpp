@@ -3,7 +3,9 @@
 #include <fcntl.h>
 #include <unistd.h>
 
+#include <cerrno>
 #include <cstdio>
+#include <cstring>
 #include <fstream>
 #include <sstream>
 
@@ -24,21 +26,28 @@ void write_file_atomic(const fs::path& path, std::string_view bytes) {
   if (path.has_parent_path()) fs::create_directories(path.parent_path());
   fs::path tmp = path;
   tmp += ".tmp." + std::to_string(::getpid());
+  // A failed write is an internal failure (exit 1) naming the file and the system's reason ("No space left on
+  // device"); the temporary is removed, so nothing partial stays behind and the old file is untouched.
+  auto fail = [&](const char* what, int err, int fd) {
+    if (fd >= 0) ::close(fd);
+    std::error_code ec;
+    fs::remove(tmp, ec);
+    throw std::runtime_error(path.string() + ": " + what + " (" + std::strerror(err) + ")");
+  };
   int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-  if (fd < 0) throw std::runtime_error(tmp.string() + ": cannot create");
+  if (fd < 0) fail("cannot create the temporary file", errno, -1);
   size_t done = 0;
   while (done < bytes.size()) {
     ssize_t w = ::write(fd, bytes.data() + done, bytes.size() - done);
-    if (w <= 0) {
-      ::close(fd);
-      fs::remove(tmp);
-      throw std::runtime_error(tmp.string() + ": write failed");
-    }
+    if (w < 0 && errno == EINTR) continue;
+    if (w <= 0) fail("write failed", w < 0 ? errno : ENOSPC, fd);
     done += size_t(w);
   }
-  ::fsync(fd);
-  ::close(fd);
-  fs::rename(tmp, path);
+  if (::fsync(fd) != 0) fail("fsync failed", errno, fd);
+  if (::close(fd) != 0) fail("close failed", errno, -1);
+  std::error_code ec;
+  fs::rename(tmp, path, ec);
+  if (ec) fail("rename failed", ec.value(), -1);
 }
 
 // 64-bit multiply-xorshift hash over 8-byte words: fast, well mixed, not cryptographic.

@@ -1,5 +1,10 @@
 #include <gtest/gtest.h>
 
+#include <sys/resource.h>
+#include <unistd.h>
+
+#include <csignal>
+
 #include "pipeline/core/cache.hpp"
 #include "pipeline/core/io.hpp"
 #include "pipeline/core/parallel.hpp"
@@ -78,4 +83,45 @@ TEST(Parallel, ResultsIndependentOfJobs) {
   parallel_for(b.size(), 2, [&](size_t i) { b[i] = std::sin(double(i)); });
   EXPECT_EQ(a, b);
   EXPECT_THROW(parallel_for(10, 2, [](size_t i) { if (i == 7) throw std::runtime_error("x"); }), std::runtime_error);
+}
+
+// A write the file system refuses (here: over the file-size limit, as a full disk would) names the file and the
+// system's reason, leaves no temporary behind and keeps the old file as it was.
+TEST(Io, AFailedWriteNamesTheFileAndTheReasonAndLeavesNothing) {
+  const fs::path dir = make_temp_dir("io_full");
+  const fs::path file = dir / "out.bin";
+  write_file_atomic(file, "old contents");
+  struct rlimit old {};
+  ASSERT_EQ(getrlimit(RLIMIT_FSIZE, &old), 0);
+  auto previous = std::signal(SIGXFSZ, SIG_IGN);  // the write then fails with EFBIG instead of killing us
+  struct rlimit small = old;
+  small.rlim_cur = 4096;
+  ASSERT_EQ(setrlimit(RLIMIT_FSIZE, &small), 0);
+  std::string message;
+  try {
+    write_file_atomic(file, std::string(1 << 20, 'x'));
+  } catch (const std::runtime_error& e) {
+    message = e.what();
+  }
+  setrlimit(RLIMIT_FSIZE, &old);
+  std::signal(SIGXFSZ, previous);
+  EXPECT_NE(message.find(file.string() + ": write failed (File too large)"), std::string::npos) << message;
+  EXPECT_EQ(read_file(file), "old contents");
+  int entries = 0;
+  for ([[maybe_unused]] auto& e : fs::directory_iterator(dir)) ++entries;
+  EXPECT_EQ(entries, 1) << "a temporary was left behind";
+  fs::remove_all(dir);
+}
+
+TEST(Cache, OpeningAStageRemovesTheTemporariesOfKilledRuns) {
+  const fs::path root = make_temp_dir("cache_tmp");
+  const fs::path dead = root / "stage" / "item.fgs.tmp.999999999";  // above any pid_max
+  const fs::path live = root / "stage" / ("item.json.tmp." + std::to_string(::getpid()));
+  const fs::path other = root / "stage" / "notes.tmp.txt";
+  for (const auto& f : {dead, live, other}) write_file_atomic(f, "x");
+  StageCache cache(root, "stage", 1);
+  EXPECT_FALSE(fs::exists(dead));
+  EXPECT_TRUE(fs::exists(live));
+  EXPECT_TRUE(fs::exists(other));
+  fs::remove_all(root);
 }
