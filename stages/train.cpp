@@ -22,6 +22,7 @@
 #include "models/render/canvas.hpp"
 #include "pipeline/core/error.hpp"
 #include "pipeline/core/io.hpp"
+#include "pipeline/core/lock.hpp"
 #include "pipeline/core/progress.hpp"
 #include "stages/hands.hpp"
 #include "stages/targets.hpp"
@@ -163,7 +164,7 @@ TrainResult run_train_stage(const fs::path& cache_root, const fs::path& data_dir
     fail_input("--config " + opt.config, e.what());
   }
   if (opt.out.empty()) fail_input("--out", "a run directory is required");
-  fs::create_directories(opt.out);
+  const DirLock lock(opt.out);  // a second run on the same --out is refused while this one runs
   const fs::path ckpt = opt.out / "last.ckpt";
   nn::set_num_threads(opt.jobs);
 

@@ -7,6 +7,7 @@
 
 #include "pipeline/core/cache.hpp"
 #include "pipeline/core/io.hpp"
+#include "pipeline/core/lock.hpp"
 #include "pipeline/core/parallel.hpp"
 #include "pipeline/core/paths.hpp"
 
@@ -124,4 +125,19 @@ TEST(Cache, OpeningAStageRemovesTheTemporariesOfKilledRuns) {
   EXPECT_TRUE(fs::exists(live));
   EXPECT_TRUE(fs::exists(other));
   fs::remove_all(root);
+}
+
+TEST(DirLock, ASecondWriterOfOneRunIsRefusedUntilTheFirstEnds) {
+  const fs::path dir = make_temp_dir("lock") / "run";
+  {
+    DirLock first(dir);
+    try {
+      DirLock second(dir);
+      FAIL() << "two locks on one run";
+    } catch (const InputError& e) {
+      const std::string msg = e.what();
+      EXPECT_NE(msg.find(dir.string() + ": another process (pid " + std::to_string(::getpid()) + ")"), std::string::npos) << msg;
+    }
+  }
+  EXPECT_NO_THROW(DirLock again(dir));
 }
