@@ -19,6 +19,7 @@
 #include "models/funco/object_input.hpp"
 #include "models/nn/kernels.hpp"
 #include "pipeline/cli/command.hpp"
+#include "pipeline/core/format.hpp"
 #include "pipeline/core/error.hpp"
 #include "stages/generate.hpp"
 #include "training/optim.hpp"
@@ -59,10 +60,8 @@ void generate_sweep(const Globals& g, GenerateOptions o, std::vector<std::string
   const double n = std::max<double>(1, double(all.size()));
   nlohmann::json j = {{"grasps", all.size()}, {"hands", hands}, {"objects", objects}, {"out", out},
                       {"per_grasp_s", {{"encode", t.encode / n}, {"diffusion", t.diffusion / n}, {"ik", t.ik / n}}}};
-  char buf[200];
-  std::snprintf(buf, sizeof buf, "%zu grasps (%zu hands x %zu objects) -> %s; per grasp %.4f s\n", all.size(), hands.size(),
-                objects.size(), out.c_str(), (t.encode + t.diffusion + t.ik) / n);
-  emit(g, j, buf);
+  emit(g, j, strprintf("%zu grasps (%zu hands x %zu objects) -> %s; per grasp %.4f s\n", all.size(), hands.size(),
+                       objects.size(), out.c_str(), (t.encode + t.diffusion + t.ik) / n));
 }
 
 Registrar gen_cmd("generate", "generate grasps: --hand H --object O|--cloud FILE --n N [--ckpt FILE] --out grasps.csv",
@@ -99,17 +98,13 @@ Registrar gen_cmd("generate", "generate grasps: --hand H --object O|--cloud FILE
     nlohmann::json j = r.to_json();
     j["hand"] = o.hand;
     j["out"] = out;
-    std::ostringstream text;
-    char buf[256];
     const double n = double(r.grasps.size());
-    std::snprintf(buf, sizeof buf, "%zu grasps for %s%s%s\nper grasp: encode %.4f s, diffusion %.4f s, IK %.5f s (total %.4f s)\n",
-                  r.grasps.size(), o.hand.c_str(), out.empty() ? "" : " -> ", out.c_str(), r.timing.encode / n,
-                  r.timing.diffusion / n, r.timing.ik / n, (r.timing.encode + r.timing.diffusion + r.timing.ik) / n);
-    text << buf;
-    std::snprintf(buf, sizeof buf, "IK fit of the generated part positions: mean %.2f mm, max %.2f mm\n",
-                  1e3 * j["ik_rms_mean_m"].get<double>(), 1e3 * j["ik_rms_max_m"].get<double>());
-    text << buf;
-    emit(g, j, text.str());
+    emit(g, j,
+         strprintf("%zu grasps for %s%s%s\nper grasp: encode %.4f s, diffusion %.4f s, IK %.5f s (total %.4f s)\n",
+                   r.grasps.size(), o.hand.c_str(), out.empty() ? "" : " -> ", out.c_str(), r.timing.encode / n,
+                   r.timing.diffusion / n, r.timing.ik / n, (r.timing.encode + r.timing.diffusion + r.timing.ik) / n) +
+             strprintf("IK fit of the generated part positions: mean %.2f mm, max %.2f mm\n",
+                       1e3 * j["ik_rms_mean_m"].get<double>(), 1e3 * j["ik_rms_max_m"].get<double>()));
   });
 });
 

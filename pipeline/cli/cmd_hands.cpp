@@ -14,6 +14,7 @@
 #include "models/hand/link_frames.hpp"
 #include "models/render/canvas.hpp"
 #include "pipeline/cli/command.hpp"
+#include "pipeline/core/format.hpp"
 #include "pipeline/core/io.hpp"
 #include "pipeline/core/paths.hpp"
 #include "stages/hands.hpp"
@@ -59,10 +60,8 @@ Registrar hands_cmd("hands", "build the functional-part tensors of hands (cached
       out["hands"].push_back({{"name", r.hand}, {"dof", t.dof}, {"valid_parts", t.valid_count()},
                               {"slots", t.slot_names()}, {"edges", t.edges.size() / 2},
                               {"max_frame_orthonormality_error", t.max_ortho_error}, {"rebuilt", r.rebuilt}});
-      char line[160];
-      std::snprintf(line, sizeof line, "%-17s %3d %5d %5zu  %13.2e  %s\n", r.hand.c_str(), t.dof, t.valid_count(),
-                    t.edges.size() / 2, t.max_ortho_error, r.rebuilt ? "built" : "cached");
-      text << line;
+      text << strprintf("%-17s %3d %5d %5zu  %13.2e  %s\n", r.hand.c_str(), t.dof, t.valid_count(), t.edges.size() / 2,
+                        t.max_ortho_error, r.rebuilt ? "built" : "cached");
     }
     emit(g, out, text.str());
   });

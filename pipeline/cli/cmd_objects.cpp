@@ -7,6 +7,7 @@
 #include "datasets/object/split.hpp"
 #include "models/object/camera.hpp"
 #include "pipeline/cli/command.hpp"
+#include "pipeline/core/format.hpp"
 #include "pipeline/core/error.hpp"
 #include "stages/objects.hpp"
 
@@ -53,14 +54,14 @@ Registrar reg("objects", "build and check object models (repair, mass, samples, 
     for (const auto& r : results) {
       out["objects"].push_back(r.to_json());
       counts[r.status]++;
-      char line[320];
+      std::string line;
       if (r.status == "missing" || r.status == "error") {
-        std::snprintf(line, sizeof line, "%-28s %-8s %-8s %s\n", r.entry.name.c_str(), r.entry.split.c_str(), r.status.c_str(),
-                      r.status == "missing" ? r.entry.mesh_path.c_str() : r.error.c_str());
+        line = strprintf("%-28s %-8s %-8s %s\n", r.entry.name.c_str(), r.entry.split.c_str(), r.status.c_str(),
+                         r.status == "missing" ? r.entry.mesh_path.c_str() : r.error.c_str());
         if (r.status == "error") errors.push_back(r.error);
       } else {
         const auto& s = r.summary;
-        std::snprintf(line, sizeof line, "%-28s %-8s %-8s tris %6zu  vol %9.3e m3  mass %7.4f kg  scale %.4f m  sdf %3d  err %.2e m%s\n",
+        line = strprintf("%-28s %-8s %-8s tris %6zu  vol %9.3e m3  mass %7.4f kg  scale %.4f m  sdf %3d  err %.2e m%s\n",
                       r.entry.name.c_str(), r.entry.split.c_str(), r.status.c_str(), s["triangles"].get<size_t>(), s["volume"].get<double>(),
                       s["mass"].get<double>(), s["scale"].get<double>(), s["sdf_resolution"].get<int>(), s["max_sdf_error"].get<double>(),
                       r.rebuilt ? "  (built)" : "");

@@ -12,6 +12,7 @@
 #include "datasets/torch/pt.hpp"
 #include "datasets/torch/zip.hpp"
 #include "pipeline/cli/command.hpp"
+#include "pipeline/core/format.hpp"
 #include "pipeline/core/io.hpp"
 #include "stages/grasp_files.hpp"
 
@@ -47,10 +48,9 @@ Registrar reg("pt", "print the structure of a PyTorch .pt file (keys, types, ten
                                         {"records", z.entries().size()},
                                         {"storage_bytes", tensor_bytes},
                                         {"structure", pt::describe_json(v, max_items)}};
-                  char head[256];
-                  std::snprintf(head, sizeof head, "%s: %zu bytes, %zu zip records, %zu bytes of tensor storage\n",
-                                file.c_str(), bytes.size(), z.entries().size(), tensor_bytes);
-                  emit(g, out, head + pt::describe_text(v, max_items));
+                  emit(g, out, strprintf("%s: %zu bytes, %zu zip records, %zu bytes of tensor storage\n", file.c_str(),
+                                         bytes.size(), z.entries().size(), tensor_bytes) +
+                                   pt::describe_text(v, max_items));
                 });
               });
 

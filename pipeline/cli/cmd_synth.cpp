@@ -18,6 +18,7 @@
 #include "models/hand/grasp_render.hpp"
 #include "models/render/canvas.hpp"
 #include "pipeline/cli/command.hpp"
+#include "pipeline/core/format.hpp"
 #include "pipeline/core/error.hpp"
 #include "stages/grasp_files.hpp"
 
@@ -111,14 +112,12 @@ Registrar reg("synth", "synthesise candidate grasps for a hand x object (--filte
                           {"acceptance", st.attempts ? double(st.accepted) / st.attempts : 0.0},
                           {"cpu_s_per_candidate", recs.empty() ? 0.0 : st.cpu_seconds / double(recs.size())}};
     std::ostringstream text;
-    char line[400];
-    std::snprintf(line, sizeof line,
+    text << strprintf(
                   "%s on %s: %zu candidates from %d attempts (%.0f %%), %.3f CPU-s per candidate\n"
                   "  rejected: approach %d, penetration %d, start %d, self %d, no contact %d, opposition %d, palm %d\n",
                   hand.c_str(), obj->name.c_str(), recs.size(), st.attempts, 100.0 * st.accepted / std::max(1, st.attempts),
                   recs.empty() ? 0.0 : st.cpu_seconds / double(recs.size()), st.rejected_approach, st.rejected_penetration,
                   st.rejected_start, st.rejected_self, st.rejected_no_contact, st.rejected_opposition, st.rejected_palm);
-    text << line;
     std::vector<grasps::GraspRecord> keep = recs;
     if (filter && !recs.empty()) {
       auto f = run_filter(h.model, h.functional, obj, recs, g.jobs, "filter");
@@ -129,9 +128,9 @@ Registrar reg("synth", "synthesise candidate grasps for a hand x object (--filte
       double total_cpu = st.cpu_seconds + f.cpu;
       res["filter"] = {{"survivors", f.survivors}, {"rate", rate}, {"sim_cpu_s", f.cpu}, {"failures", f.failures},
                        {"filtered_per_cpu_hour", total_cpu > 0 ? 3600.0 * f.survivors / total_cpu : 0.0}};
-      std::snprintf(line, sizeof line, "  filter: %d of %zu survive (%.0f %%), %.3f sim CPU-s per candidate, %.0f filtered grasps per CPU-hour\n",
-                    f.survivors, recs.size(), 100 * rate, f.cpu / double(recs.size()), total_cpu > 0 ? 3600.0 * f.survivors / total_cpu : 0.0);
-      text << line;
+      text << strprintf("  filter: %d of %zu survive (%.0f %%), %.3f sim CPU-s per candidate, %.0f filtered grasps per CPU-hour\n",
+                        f.survivors, recs.size(), 100 * rate, f.cpu / double(recs.size()),
+                        total_cpu > 0 ? 3600.0 * f.survivors / total_cpu : 0.0);
       for (auto& [why, count] : f.failures) text << "    " << why << ": " << count << "\n";
     }
     if (!out.empty()) {

@@ -7,6 +7,7 @@
 #include "datasets/object/object_cache.hpp"
 #include "models/funco/realiser.hpp"
 #include "pipeline/cli/command.hpp"
+#include "pipeline/core/format.hpp"
 #include "stages/targets.hpp"
 #include "stages/grasp_files.hpp"
 
@@ -51,10 +52,8 @@ Registrar targets_cmd("targets", "grasp file -> cached part-pose targets per han
         const IkFitSummary fit = summarise_ik_fit(rms);
         for (auto& h : out["hands"])
           if (h["hand"] == t.hand) h["realised"] = {{"grasps", rms.size()}, {"ik_rms_mean_m", fit.mean}, {"ik_rms_max_m", fit.max}};
-        char buf[160];
-        std::snprintf(buf, sizeof buf, "%s: %zu realised, IK rms mean %.2f mm, max %.2f mm\n", t.hand.c_str(), rms.size(),
-                      fit.mean * 1e3, fit.max * 1e3);
-        text << buf;
+        text << strprintf("%s: %zu realised, IK rms mean %.2f mm, max %.2f mm\n", t.hand.c_str(), rms.size(), fit.mean * 1e3,
+                          fit.max * 1e3);
       }
       write_hand_grasps(realise, all, g.optional_data_dir());
       out["realised"] = realise;

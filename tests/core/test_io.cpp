@@ -6,6 +6,7 @@
 #include <csignal>
 
 #include "pipeline/core/cache.hpp"
+#include "pipeline/core/format.hpp"
 #include "pipeline/core/io.hpp"
 #include "pipeline/core/lock.hpp"
 #include "pipeline/core/parallel.hpp"
@@ -140,4 +141,11 @@ TEST(DirLock, ASecondWriterOfOneRunIsRefusedUntilTheFirstEnds) {
     }
   }
   EXPECT_NO_THROW(DirLock again(dir));
+}
+
+TEST(Format, StrprintfIsNotTruncated) {
+  const std::string path(5000, 'p');
+  const std::string s = strprintf("%zu grasps -> %s; %.2f s", size_t(3), path.c_str(), 0.5);
+  EXPECT_EQ(s, "3 grasps -> " + path + "; 0.50 s");
+  EXPECT_EQ(strprintf("%s", ""), "");
 }
