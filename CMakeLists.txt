@@ -72,7 +72,7 @@ funco_area(funco_hand   DIRS datasets/hand models/hand
 funco_area(funco_object DIRS datasets/object models/object
            LINKS funco_core funco_mesh CGAL::CGAL ${OpenCV_LIBS} OpenMP::OpenMP_CXX)
 funco_area(funco_eval   DIRS eval
-           LINKS funco_hand funco_object ${Simbody_LIBRARIES} fcl ${MUJOCO_LIBRARY})
+           LINKS funco_hand funco_object ${Simbody_LIBRARIES} ${MUJOCO_LIBRARY})
 target_include_directories(funco_eval SYSTEM PUBLIC ${MUJOCO_INCLUDE_DIR})
 # Simbody 3.7's headers do not compile as C++20 (ambiguous rewritten operator==): the simulator's sources
 # are C++17 and keep Simbody out of their public headers.

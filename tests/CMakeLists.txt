@@ -79,3 +79,10 @@ funco_cli_test(generate_n_huge 2 "--n" generate --hand parametric --n 2000000000
 funco_cli_test(synth_n_huge 2 "--n" synth --hand parametric --object box --n 3000000000 --out x.csv)
 funco_cli_test(synth_seed_negative 2 "--seed" synth --hand parametric --object box --seed -1 --out x.csv)
 funco_cli_test(eval_perturb_huge 2 "--perturb-wrist" eval --grasps x.csv --perturb-wrist 1e100)
+# A grasp exported as binary glTF (the container is checked by tests/hand/test_grasp_gltf.cpp).
+add_test(NAME cli.export_glb COMMAND bash -c
+  "set -e; d=${CMAKE_BINARY_DIR}/test_tmp/cli_export; rm -rf $d; mkdir -p $d; f=$<TARGET_FILE:funco>;\
+   $f --cache ${cli_cache} eval --demo --shape box --save $d/g.csv >/dev/null;\
+   $f --cache ${cli_cache} --json export --grasps $d/g.csv --out $d/glb --states | grep -q '\"grasps\":1';\
+   test \"$(head -c 4 $d/glb/0001_parametric_shape+box.glb)\" = glTF")
+funco_cli_test(export_bad_rows 2 "--rows '9': '9' is outside 1..1" export --grasps ${CMAKE_CURRENT_SOURCE_DIR}/cli/one_grasp.csv --out /tmp/x --rows 9)

@@ -1,0 +1,62 @@
+#include "models/hand/grasp_gltf.hpp"
+
+#include "models/mesh/covering.hpp"
+#include "models/render/canvas.hpp"
+#include "models/render/gltf.hpp"
+
+namespace funco {
+
+namespace {
+
+gltf::Rgba rgba(const cv::Scalar& bgr, float alpha = 1) {
+  return {float(bgr[2] / 255), float(bgr[1] / 255), float(bgr[0] / 255), alpha};
+}
+
+// Points closer than this inside the object are not drawn: they are the contact, not a penetration.
+constexpr double kShownDepth = 0.0005;  // m
+constexpr size_t kMaxShownPoints = 20000;
+
+}  // namespace
+
+std::string grasp_glb(const HandModel& m, const FunctionalHand& fh, const Pose& T_w, const std::vector<GraspScene>& scenes,
+                      const TriMesh& object, const std::function<double(const Eigen::Vector3d&)>& object_sdf,
+                      const std::string& extras_json) {
+  gltf::GlbWriter w("funco export");
+  std::vector<int> link_digit(m.links.size(), -1);
+  for (const auto& p : fh.parts)
+    for (int k : p.links) link_digit[size_t(k)] = int(p.digit);
+  const int object_node = object.vertices.empty() ? -1 : w.add_mesh("object", object.vertices, object.triangles, rgba({230, 170, 90}));
+  std::vector<std::vector<Eigen::Vector3d>> covering(m.links.size());
+  for (size_t k = 0; k < m.links.size(); ++k) covering[k] = covering_points(m.links[k].geometry(), 0.001);
+  FkWorkspace ws(m);
+  for (const auto& scene : scenes) {
+    forward_kinematics(m, T_w, m.clamp(scene.q), ws);
+    std::vector<int> nodes;
+    if (object_node >= 0) nodes.push_back(object_node);
+    std::vector<Eigen::Vector3d> inside;
+    for (size_t k = 0; k < m.links.size(); ++k) {
+      const TriMesh& g = m.links[k].visual.empty() ? m.links[k].collision : m.links[k].visual;
+      if (g.vertices.empty()) continue;
+      std::vector<Eigen::Vector3d> world;
+      world.reserve(g.vertices.size());
+      for (const auto& v : g.vertices) world.push_back(ws.link[k] * v);
+      const int d = link_digit[k];
+      const cv::Scalar colour = d < 0 ? cv::Scalar(200, 200, 200) : d == 0 ? cv::Scalar(160, 160, 160) : palette(d);
+      nodes.push_back(w.add_mesh(scene.name + "/" + m.links[k].name, world, g.triangles, rgba(colour)));
+      for (const auto& p : covering[k]) {
+        const Eigen::Vector3d x = ws.link[k] * p;
+        if (object_sdf && object_sdf(x) < -kShownDepth) inside.push_back(x);
+      }
+    }
+    if (inside.size() > kMaxShownPoints) {  // thin out evenly: the picture, not the count, matters here
+      std::vector<Eigen::Vector3d> kept;
+      for (size_t i = 0; i < inside.size(); i += inside.size() / kMaxShownPoints + 1) kept.push_back(inside[i]);
+      inside.swap(kept);
+    }
+    if (!inside.empty()) nodes.push_back(w.add_points(scene.name + "/penetrating points", inside, {0.9f, 0.05f, 0.05f, 1}));
+    w.add_scene(scene.name, nodes, extras_json);
+  }
+  return w.bytes();
+}
+
+}  // namespace funco
