@@ -13,6 +13,9 @@
 #include "datasets/object/object_cache.hpp"
 #include "eval/contact_shape.hpp"
 #include "eval/plots.hpp"
+#include "eval/viewer.hpp"
+#include "models/hand/grasp_gltf.hpp"
+#include "pipeline/core/format.hpp"
 #include "models/hand/grasp_render.hpp"
 #include "models/render/canvas.hpp"
 #include "pipeline/core/error.hpp"
@@ -298,7 +301,7 @@ ReportData summarize_report(const std::vector<ResultRecord>& records, const std:
 }
 
 ReportText format_report(const ReportData& d, const std::vector<ReportImage>& plots, const std::vector<ReportImage>& renders,
-                         const std::vector<std::string>& notes) {
+                         const std::vector<std::string>& notes, const std::string& viewer_page) {
   Doc doc;
   doc.h(1, d.title);
   doc.p(std::to_string(d.total) + " grasps, " + std::to_string(d.methods.size()) + " method(s), " +
@@ -453,6 +456,12 @@ ReportText format_report(const ReportData& d, const std::vector<ReportImage>& pl
   }
   if (!renders.empty()) {
     doc.h(2, "Sample grasps");
+    if (!viewer_page.empty()) {
+      doc.md << "In 3D: [" << viewer_page << "](" << viewer_page
+             << ") (orbit, zoom and pan; hand, object and penetrating points can be switched off).\n\n";
+      doc.html << "<p>In 3D: <a href=\"" << esc(viewer_page) << "\">" << esc(viewer_page)
+               << "</a> (orbit, zoom and pan; hand, object and penetrating points can be switched off).</p>\n";
+    }
     for (auto& im : renders) doc.image(im);
   }
   if (!notes.empty()) {
@@ -523,6 +532,7 @@ ReportOutput write_report(const std::vector<fs::path>& results, const fs::path& 
   }
 
   std::vector<ReportImage> renders;
+  std::vector<ViewerGrasp> viewer;
   if (opt.renders > 0) {
     fs::create_directories(out / "renders", ec);
     if (ec) fail_input(out.string(), "cannot create the renders folder: " + ec.message());
@@ -548,9 +558,20 @@ ReportOutput write_report(const std::vector<fs::path>& results, const fs::path& 
         if (r.q.size() != hp->model.dof())
           fail_input(r.source, label + ": q has " + std::to_string(r.q.size()) + " values, the hand " +
                                    std::to_string(hp->model.dof()) + " joints");
-        TriMesh mesh = shape ? make_demo_shape(r.object.substr(6))->mesh()
-                                     : object::load_object(opt.cache_root, opt.data_dir, r.object).mesh;
+        std::shared_ptr<const ContactShape> demo;
+        std::shared_ptr<const object::ObjectModel> model;
+        if (shape) demo = make_demo_shape(r.object.substr(6));
+        else model = std::make_shared<const object::ObjectModel>(object::load_object(opt.cache_root, opt.data_dir, r.object));
+        const TriMesh mesh = demo ? demo->mesh() : model->mesh;
+        auto sdf = [&](const Eigen::Vector3d& p) { return demo ? demo->sdf(p) : model->sdf.sdf(p); };
         std::string title = label + (r.sim.success ? ": success" : ": failed (" + r.sim.failure + ")");
+        auto mm_or_dash = [](double v, double unit, const char* suffix) {
+          return std::isfinite(v) ? strprintf("%.1f %s", unit * v, suffix) : std::string("-");
+        };
+        viewer.push_back({title,
+                          title + "; displacement " + mm_or_dash(r.sim.displacement, 100, "cm") +
+                              "; depth at the grasp pose " + mm_or_dash(r.sim.penetration, 1000, "mm"),
+                          grasp_glb(hp->model, hp->functional, r.T_w, {{"grasp", r.q}}, mesh, sdf)});
         cv::Mat img = render_grasp(hp->model, r.T_w, r.q, mesh.vertices, mesh.triangles, title);
         std::string file = "renders/grasp_" + std::to_string(k++) + ".png";
         write_png((out / file).string(), img);
@@ -561,7 +582,9 @@ ReportOutput write_report(const std::vector<fs::path>& results, const fs::path& 
       }
     }
   }
-  ReportText text = format_report(d, plots, renders, ro.notes);
+  if (!viewer.empty())
+    for (auto& f : write_viewer(out, viewer)) ro.files.push_back(f);
+  ReportText text = format_report(d, plots, renders, ro.notes, viewer.empty() ? "" : "viewer.html");
   write_file_atomic(out / "report.md", text.markdown);
   write_file_atomic(out / "report.html", text.html);
   ro.files.push_back(out / "report.md");

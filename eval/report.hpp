@@ -75,9 +75,11 @@ struct ReportImage {
 struct ReportText {
   std::string markdown, html;
 };
-// Tables, numbers and image links (no file I/O). notes: lines shown under "Notes" (skipped renders...).
+// Tables, numbers and image links (no file I/O). notes: lines shown under "Notes" (skipped renders...);
+// viewer_page: the interactive 3D page of the sample grasps (eval/viewer.hpp), linked when not empty.
 ReportText format_report(const ReportData& data, const std::vector<ReportImage>& plots,
-                         const std::vector<ReportImage>& renders, const std::vector<std::string>& notes);
+                         const std::vector<ReportImage>& renders, const std::vector<std::string>& notes,
+                         const std::string& viewer_page = "");
 
 struct ReportOptions {
   std::string title = "FunCo-Grasp evaluation report";

@@ -25,7 +25,8 @@ std::string grasp_glb(const HandModel& m, const FunctionalHand& fh, const Pose& 
   std::vector<int> link_digit(m.links.size(), -1);
   for (const auto& p : fh.parts)
     for (int k : p.links) link_digit[size_t(k)] = int(p.digit);
-  const int object_node = object.vertices.empty() ? -1 : w.add_mesh("object", object.vertices, object.triangles, rgba({230, 170, 90}));
+  // The object in the PNG renders' colour (models/hand/grasp_render.cpp), a sand orange no digit uses.
+  const int object_node = object.vertices.empty() ? -1 : w.add_mesh("object", object.vertices, object.triangles, rgba({90, 170, 230}));
   std::vector<std::vector<Eigen::Vector3d>> covering(m.links.size());
   for (size_t k = 0; k < m.links.size(); ++k) covering[k] = covering_points(m.links[k].geometry(), 0.001);
   FkWorkspace ws(m);

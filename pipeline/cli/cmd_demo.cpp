@@ -12,6 +12,7 @@
 #include "models/hand/grasp_render.hpp"
 #include "models/hand/hand_render.hpp"
 #include "models/render/canvas.hpp"
+#include "models/hand/grasp_gltf.hpp"
 #include "pipeline/cli/command.hpp"
 #include "pipeline/core/io.hpp"
 #include "datasets/grasps/text_io.hpp"
@@ -70,7 +71,7 @@ void generated_section(const Globals& g, const fs::path& data, const fs::path& d
   for (auto& [hand, h] : ev.doc["per_hand"].items())
     md << hand << " " << h["success"].dump() << " (protocol only, not physically valid: " << h["success_protocol_only"].dump()
        << "; median depth " << h["penetration_mm"]["median"].dump() << " mm); ";
-  md << "full report: [report/report.md](report/report.md).\n";
+  md << "full report: [report/report.md](report/report.md), in 3D: [report/viewer.html](report/viewer.html).\n";
   js["generated"] = {{"grasps", grasps_file.string()}, {"object", object}, {"per_hand", ev.doc["per_hand"]},
                      {"report", (dir / "report" / "report.md").string()}};
 }
@@ -103,8 +104,8 @@ Registrar demo_cmd("demo", "run the main job on the embedded default and write a
     // Simulated grasps (constructed by closing the fingers onto the object, not generated).
     md << "\n## Simulated grasps (D(R,O) protocol: 1 s closing, six 1 s pushes; success = displacement <= 2 cm and the hand "
           "at most 5 mm inside the object at the grasp pose)\n\n"
-          "| hand | object | result | depth (mm) | displacement (mm) | links in contact | CPU (s) | render |\n"
-          "|---|---|---|---|---|---|---|---|\n";
+          "| hand | object | result | depth (mm) | displacement (mm) | links in contact | CPU (s) | render | 3D (glTF) |\n"
+          "|---|---|---|---|---|---|---|---|---|\n";
     LoadedHand p = load_hand({}, "parametric");
     eval::pin_blas_threads();
     js["grasps"] = nlohmann::json::array();
@@ -117,8 +118,17 @@ Registrar demo_cmd("demo", "run the main job on the embedded default and write a
       fs::create_directories(dir / "grasps");
       write_png((dir / png).string(), render_grasp(p.model, grasp.T_w, grasp.q, mesh.vertices, mesh.triangles,
                                                    std::string("parametric on ") + shape + (r.success ? ": held" : ": failed")));
+      // The same grasp in 3D, with the simulator's start and set-point states as further scenes.
+      const std::string glb = std::string("grasps/parametric_") + shape + ".glb";
+      Eigen::VectorXd outer, inner;
+      eval::closing_targets(p.model, p.functional, grasp.q, eval::SimOptions{}.open_fraction,
+                            eval::SimOptions{}.squeeze_fraction, outer, inner);
+      write_file_atomic(dir / glb, grasp_glb(p.model, p.functional, grasp.T_w,
+                                             {{"grasp", grasp.q}, {"outer (simulation start)", outer}, {"inner (closing set-point)", inner}},
+                                             mesh, [&](const Eigen::Vector3d& x) { return sim.shape().sdf(x); }));
       md << "| parametric | " << sim.shape().name() << " | " << (r.success ? "held" : "failed: " + r.failure) << " | "
-         << r.penetration * 1000 << " | " << r.displacement * 1000 << " | " << r.links_in_contact << " | " << r.cpu_seconds << " | ![" << shape << "](" << png << ") |\n";
+         << r.penetration * 1000 << " | " << r.displacement * 1000 << " | " << r.links_in_contact << " | " << r.cpu_seconds << " | ![" << shape << "](" << png << ") | ["
+         << shape << ".glb](" << glb << ") |\n";
       js["grasps"].push_back({{"object", sim.shape().name()}, {"success", r.success}, {"displacement_m", r.displacement}});
     }
     generated_section(g, data, dir, md, js);

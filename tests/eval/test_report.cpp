@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdlib>
 #include <fstream>
 
 #include <nlohmann/json.hpp>
@@ -298,6 +299,55 @@ TEST(Report, RendersParametricShapeGraspsWithoutData) {
   EXPECT_NE(md.find("renders/grasp_1.png"), std::string::npos);
   EXPECT_NE(md.find("failed (displaced)"), std::string::npos);
   fs::remove_all(f.dir);
+}
+
+// The report's 3D page (eval/viewer.hpp) in a real browser: headless Chromium (`make deps` installs Debian's
+// chromium) loads it from file://, the page reports no error and a first frame, and the screenshot shows the object
+// (orange) and the hand. Without a browser the test says so and skips.
+TEST(Report, TheViewerPageRendersInAHeadlessBrowser) {
+  std::string browser;
+  for (const char* b : {"chromium", "chromium-browser", "google-chrome"})
+    if (std::system(("command -v " + std::string(b) + " >/dev/null 2>&1").c_str()) == 0) {
+      browser = b;
+      break;
+    }
+  if (browser.empty()) GTEST_SKIP() << "no chromium on PATH (make deps installs Debian's chromium): the 3D page is not tested";
+  const fs::path dir = make_temp_dir("viewer_browser");
+  json only = {{"results", json::array()}};
+  only["results"].push_back(rec("funco", "parametric", "shape+box", true, 0.005, "", {0, -0.04, 0.0}, pq(0.3)));
+  write_file_atomic(dir / "r.json", only.dump());
+  ReportOptions opt;
+  opt.renders = 1;
+  write_report({dir / "r.json"}, dir / "report", opt);
+  ASSERT_TRUE(fs::exists(dir / "report/viewer.html"));
+  ASSERT_TRUE(fs::exists(dir / "report/viewer/three.min.js"));
+  EXPECT_NE(read_file(dir / "report/report.md").find("[viewer.html](viewer.html)"), std::string::npos);
+  const std::string run = browser + " --headless --no-sandbox --disable-gpu --use-angle=swiftshader --enable-unsafe-swiftshader"
+                          " --window-size=800,600 --virtual-time-budget=20000 --hide-scrollbars ";
+  const std::string page = "file://" + fs::absolute(dir / "report/viewer.html").string();
+  ASSERT_EQ(std::system((run + "--dump-dom " + page + " > " + (dir / "dom.html").string() + " 2> " + (dir / "log.txt").string()).c_str()), 0)
+      << read_file(dir / "log.txt");
+  const std::string dom = read_file(dir / "dom.html");
+  EXPECT_NE(dom.find("<div id=\"status\">ready</div>"), std::string::npos) << dom.substr(0, 2000) << read_file(dir / "log.txt");
+  EXPECT_EQ(dom.find("<div id=\"status\">error"), std::string::npos) << dom.substr(0, 2000);
+  ASSERT_EQ(std::system((run + "--screenshot=" + (dir / "shot.png").string() + " " + page + " 2>> " + (dir / "log.txt").string()).c_str()), 0);
+  cv::Mat img = cv::imread((dir / "shot.png").string());
+  ASSERT_FALSE(img.empty()) << read_file(dir / "log.txt");
+  int object = 0, other = 0;
+  for (int y = 80; y < img.rows; ++y)  // below the control bar
+    for (int x = 0; x < img.cols; ++x) {
+      const cv::Vec3b p = img.at<cv::Vec3b>(y, x);  // BGR
+      const int b = p[0], g = p[1], r = p[2];
+      // The object's sand orange (230, 170, 90) under any lighting: green 0.62-0.9 of red, blue below 0.6 of it
+      // (the thumb's orange, 255, 127, 14, has green at half of red).
+      const bool orange = r > 100 && b < 0.6 * r && g > 0.62 * r && g < 0.9 * r;
+      const bool background = std::abs(r - 244) < 12 && std::abs(g - 244) < 12 && std::abs(b - 244) < 12;
+      object += orange;
+      other += !orange && !background;
+    }
+  EXPECT_GT(object, 500) << "object pixels";
+  EXPECT_GT(other, 500) << "hand pixels";
+  fs::remove_all(dir);
 }
 
 }  // namespace
