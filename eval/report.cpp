@@ -572,7 +572,7 @@ ReportOutput write_report(const std::vector<fs::path>& results, const fs::path& 
                           title + "; displacement " + mm_or_dash(r.sim.displacement, 100, "cm") +
                               "; depth at the grasp pose " + mm_or_dash(r.sim.penetration, 1000, "mm"),
                           grasp_glb(hp->model, hp->functional, r.T_w, {{"grasp", r.q}}, mesh, sdf)});
-        cv::Mat img = render_grasp(hp->model, r.T_w, r.q, mesh.vertices, mesh.triangles, title);
+        cv::Mat img = render_grasp(hp->model, r.T_w, r.q, mesh.vertices, mesh.triangles, title, 320, sdf);
         std::string file = "renders/grasp_" + std::to_string(k++) + ".png";
         write_png((out / file).string(), img);
         ro.files.push_back(out / file);

@@ -7,7 +7,8 @@
 namespace funco {
 
 cv::Mat render_grasp(const HandModel& m, const Pose& T_w, const Eigen::VectorXd& q, const std::vector<Eigen::Vector3d>& ov,
-                     const std::vector<std::array<int, 3>>& ot, const std::string& title, int size) {
+                     const std::vector<std::array<int, 3>>& ot, const std::string& title, int size,
+                     const std::function<double(const Eigen::Vector3d&)>& object_sdf) {
   FkWorkspace ws(m);
   forward_kinematics(m, T_w, q, ws);
   Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e300), hi = -lo;
@@ -23,7 +24,18 @@ cv::Mat render_grasp(const HandModel& m, const Pose& T_w, const Eigen::VectorXd&
     c.triangles(ov, ot, Pose::identity(), {90, 170, 230});
     for (size_t k = 0; k < m.links.size(); ++k) {
       const TriMesh& mesh = m.links[k].visual.empty() ? m.links[k].collision : m.links[k].visual;
-      c.triangles(mesh.vertices, mesh.triangles, ws.link[k], {150, 150, 150});
+      if (!object_sdf) {
+        c.triangles(mesh.vertices, mesh.triangles, ws.link[k], {150, 150, 150});
+        continue;
+      }
+      std::vector<std::array<int, 3>> clear, sunk;
+      for (const auto& t : mesh.triangles) {
+        bool inside = false;
+        for (int v : t) inside = inside || object_sdf(ws.link[k] * mesh.vertices[size_t(v)]) < -0.0005;
+        (inside ? sunk : clear).push_back(t);
+      }
+      c.triangles(mesh.vertices, clear, ws.link[k], {150, 150, 150});
+      c.triangles(mesh.vertices, sunk, ws.link[k], {40, 40, 220});
     }
     views.push_back(c.image().clone());
   }

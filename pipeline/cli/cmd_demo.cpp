@@ -116,8 +116,10 @@ Registrar demo_cmd("demo", "run the main job on the embedded default and write a
       auto mesh = sim.shape().mesh();
       std::string png = std::string("grasps/parametric_") + shape + ".png";
       fs::create_directories(dir / "grasps");
+      auto sdf = [&](const Eigen::Vector3d& x) { return sim.shape().sdf(x); };
       write_png((dir / png).string(), render_grasp(p.model, grasp.T_w, grasp.q, mesh.vertices, mesh.triangles,
-                                                   std::string("parametric on ") + shape + (r.success ? ": held" : ": failed")));
+                                                   std::string("parametric on ") + shape + (r.success ? ": held" : ": failed"),
+                                                   320, sdf));
       // The same grasp in 3D, with the simulator's start and set-point states as further scenes.
       const std::string glb = std::string("grasps/parametric_") + shape + ".glb";
       Eigen::VectorXd outer, inner;
@@ -125,7 +127,7 @@ Registrar demo_cmd("demo", "run the main job on the embedded default and write a
                             eval::SimOptions{}.squeeze_fraction, outer, inner);
       write_file_atomic(dir / glb, grasp_glb(p.model, p.functional, grasp.T_w,
                                              {{"grasp", grasp.q}, {"outer (simulation start)", outer}, {"inner (closing set-point)", inner}},
-                                             mesh, [&](const Eigen::Vector3d& x) { return sim.shape().sdf(x); }));
+                                             mesh, sdf));
       md << "| parametric | " << sim.shape().name() << " | " << (r.success ? "held" : "failed: " + r.failure) << " | "
          << r.penetration * 1000 << " | " << r.displacement * 1000 << " | " << r.links_in_contact << " | " << r.cpu_seconds << " | ![" << shape << "](" << png << ") | ["
          << shape << ".glb](" << glb << ") |\n";

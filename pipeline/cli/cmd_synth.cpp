@@ -145,7 +145,8 @@ Registrar reg("synth", "synthesise candidate grasps for a hand x object (--filte
         const auto& r = keep[size_t(k)];
         std::string title = hand + " on " + obj->name + (filter ? " (survivor)" : "") + " seed " + std::to_string(*r.seed);
         auto file = render_dir + "/synth_" + hand + "_" + std::to_string(k) + ".png";
-        write_png(file, render_grasp(h.model, Pose::from(r.T_w), r.q, obj->mesh.vertices, obj->mesh.triangles, title));
+        write_png(file, render_grasp(h.model, Pose::from(r.T_w), r.q, obj->mesh.vertices, obj->mesh.triangles, title, 320,
+                                     [&](const Eigen::Vector3d& x) { return obj->sdf.sdf(x); }));
         text << "  rendered " << file << "\n";
       }
     }
