@@ -12,9 +12,18 @@ gltf::Rgba rgba(const cv::Scalar& bgr, float alpha = 1) {
   return {float(bgr[2] / 255), float(bgr[1] / 255), float(bgr[0] / 255), alpha};
 }
 
-// Points closer than this inside the object are not drawn: they are the contact, not a penetration.
-constexpr double kShownDepth = 0.0005;  // m
+// Hand surface points deeper than kShownDepth are penetration (red); those from kShownDepth inside to kContactGap
+// outside are the contact (green), as the simulator's contact model would feel them.
+constexpr double kShownDepth = 0.0005, kContactGap = 0.0015;  // m
 constexpr size_t kMaxShownPoints = 20000;
+
+// Thins a point list out evenly to at most kMaxShownPoints: the picture, not the count, matters here.
+void thin(std::vector<Eigen::Vector3d>& points) {
+  if (points.size() <= kMaxShownPoints) return;
+  std::vector<Eigen::Vector3d> kept;
+  for (size_t i = 0; i < points.size(); i += points.size() / kMaxShownPoints + 1) kept.push_back(points[i]);
+  points.swap(kept);
+}
 
 }  // namespace
 
@@ -34,7 +43,7 @@ std::string grasp_glb(const HandModel& m, const FunctionalHand& fh, const Pose& 
     forward_kinematics(m, T_w, m.clamp(scene.q), ws);
     std::vector<int> nodes;
     if (object_node >= 0) nodes.push_back(object_node);
-    std::vector<Eigen::Vector3d> inside;
+    std::vector<Eigen::Vector3d> inside, contact;
     for (size_t k = 0; k < m.links.size(); ++k) {
       const TriMesh& g = m.links[k].visual.empty() ? m.links[k].collision : m.links[k].visual;
       if (g.vertices.empty()) continue;
@@ -45,16 +54,16 @@ std::string grasp_glb(const HandModel& m, const FunctionalHand& fh, const Pose& 
       const cv::Scalar colour = d < 0 ? cv::Scalar(200, 200, 200) : d == 0 ? cv::Scalar(160, 160, 160) : palette(d);
       nodes.push_back(w.add_mesh(scene.name + "/" + m.links[k].name, world, g.triangles, rgba(colour)));
       for (const auto& p : covering[k]) {
+        if (!object_sdf) break;
         const Eigen::Vector3d x = ws.link[k] * p;
-        if (object_sdf && object_sdf(x) < -kShownDepth) inside.push_back(x);
+        const double d = object_sdf(x);
+        if (d < -kShownDepth) inside.push_back(x);
+        else if (d <= kContactGap) contact.push_back(x);
       }
     }
-    if (inside.size() > kMaxShownPoints) {  // thin out evenly: the picture, not the count, matters here
-      std::vector<Eigen::Vector3d> kept;
-      for (size_t i = 0; i < inside.size(); i += inside.size() / kMaxShownPoints + 1) kept.push_back(inside[i]);
-      inside.swap(kept);
-    }
+    thin(inside), thin(contact);
     if (!inside.empty()) nodes.push_back(w.add_points(scene.name + "/penetrating points", inside, {0.9f, 0.05f, 0.05f, 1}));
+    if (!contact.empty()) nodes.push_back(w.add_points(scene.name + "/contact points", contact, {0.05f, 0.75f, 0.2f, 1}));
     w.add_scene(scene.name, nodes, extras_json);
   }
   return w.bytes();

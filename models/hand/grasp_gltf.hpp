@@ -1,7 +1,8 @@
 #pragma once
 // A grasp as a binary glTF (models/render/gltf.hpp), to turn around in a 3D tool: the hand's links at (T_w, q),
-// coloured by digit as in the annotation renders, the object, and in red the hand's surface points inside the
-// object (covering points at 1 mm, as the validity rule's depth measure reads them). Further joint vectors of the
+// coloured by digit as in the annotation renders, the object, in red the hand's surface points more than 0.5 mm
+// inside the object (covering points at 1 mm, as the validity rule's depth measure reads them) and in green those in
+// contact (0.5 mm inside to 1.5 mm outside). Further joint vectors of the
 // same wrist pose (the simulator's outer and inner states) become further scenes.
 #include <functional>
 #include <string>

@@ -103,8 +103,8 @@ TEST(Gltf, ATriangleAndPointsRoundTrip) {
   EXPECT_THROW(bad.add_mesh("t", {{0, 0, 0}}, {{0, 1, 2}}, {1, 1, 1, 1}), std::invalid_argument);
 }
 
-// The parametric hand sunk into a box shows red points; moved well away it shows none. Every link with geometry
-// and the object are nodes of each scene.
+// The parametric hand sunk into a box shows red and green points; moved well away it shows none. Every link with
+// geometry and the object are nodes of each scene.
 TEST(Gltf, GraspSceneHasEveryLinkTheObjectAndThePenetration) {
   LoadedHand h = load_hand({}, "parametric");
   const Vector3d half(0.03, 0.03, 0.03);
@@ -119,10 +119,17 @@ TEST(Gltf, GraspSceneHasEveryLinkTheObjectAndThePenetration) {
   for (const auto& [pose, expect_points] : {std::pair{inside, true}, std::pair{away, false}}) {
     const Glb g = parse_glb(grasp_glb(h.model, h.functional, pose, {{"grasp", q}, {"outer", h.model.lower}}, box, sdf));
     ASSERT_EQ(g.json["scenes"].size(), 2u);
+    // Points: red where the hand is inside, green where it touches; a hand sunk through the box surface has both.
     const size_t nodes = g.json["scenes"][0]["nodes"].size();
-    EXPECT_EQ(nodes, 1 + links_with_geometry + (expect_points ? 1 : 0));
-    bool has_points = false;
-    for (const auto& m : g.json["meshes"]) has_points |= m["primitives"][0]["mode"] == 0;
-    EXPECT_EQ(has_points, expect_points);
+    EXPECT_EQ(nodes, 1 + links_with_geometry + (expect_points ? 2 : 0));
+    int penetrating = 0, contact = 0;
+    for (const auto& m : g.json["meshes"]) {
+      const std::string name = m["name"];
+      if (m["primitives"][0]["mode"] != 0) continue;
+      penetrating += name.ends_with("penetrating points");
+      contact += name.ends_with("contact points");
+    }
+    EXPECT_EQ(penetrating, expect_points ? 2 : 0);  // one per scene
+    EXPECT_EQ(contact, expect_points ? 2 : 0);
   }
 }
