@@ -322,7 +322,7 @@ TEST(Report, TheViewerPageRendersInAHeadlessBrowser) {
   ASSERT_TRUE(fs::exists(dir / "report/viewer.html"));
   ASSERT_TRUE(fs::exists(dir / "report/viewer/three.min.js"));
   EXPECT_NE(read_file(dir / "report/report.md").find("[viewer.html](viewer.html)"), std::string::npos);
-  const std::string run = browser + " --headless --no-sandbox --disable-gpu --use-angle=swiftshader --enable-unsafe-swiftshader"
+  const std::string run = browser + " --headless --no-sandbox --disable-gpu --disable-dev-shm-usage --use-angle=swiftshader --enable-unsafe-swiftshader"
                           " --window-size=800,600 --virtual-time-budget=20000 --hide-scrollbars ";
   const std::string page = "file://" + fs::absolute(dir / "report/viewer.html").string();
   ASSERT_EQ(std::system((run + "--dump-dom " + page + " > " + (dir / "dom.html").string() + " 2> " + (dir / "log.txt").string()).c_str()), 0)
