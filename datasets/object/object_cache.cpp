@@ -84,9 +84,13 @@ std::vector<ObjectResult> run_objects_stage(const fs::path& cache_root, const st
         ObjectModel m = load_object(cache_root, r.entry, opt.build, &r.rebuilt);
         r.summary = m.summary();
         r.status = m.repair.repaired() ? "repaired" : "ok";
+      } catch (const InputError& ex) {
+        r.status = "error";
+        r.error = ex.what();
       } catch (const std::exception& ex) {
         r.status = "error";
         r.error = ex.what();
+        r.internal_error = true;
       }
     }
     progress.tick();

@@ -28,6 +28,7 @@ struct ObjectResult {
   std::string status;   // "ok", "repaired", "missing", "error"
   bool rebuilt = false;  // false when the cache was fresh
   std::string error;
+  bool internal_error = false;  // the error was not bad input (a failed write, a full disk): exit 1, not 2
   nlohmann::json summary;  // ObjectModel::summary() when built/loaded
   nlohmann::json to_json() const;
 };

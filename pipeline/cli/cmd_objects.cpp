@@ -73,7 +73,13 @@ Registrar reg("objects", "build and check object models (repair, mass, samples, 
     for (auto& [k, v] : counts) text << " " << k << " " << v;
     text << "\n";
     emit(g, out, text.str());
-    if (!errors.empty()) throw InputError(std::to_string(errors.size()) + " object(s) failed, first: " + errors.front());
+    if (!errors.empty()) {
+      const std::string what = std::to_string(errors.size()) + " object(s) failed, first: " + errors.front();
+      // A failed write (disk full) is ours to report as an internal failure (exit 1); bad meshes are input (2).
+      for (const auto& r : results)
+        if (r.internal_error) throw std::runtime_error(what);
+      throw InputError(what);
+    }
   });
 });
 

@@ -149,3 +149,16 @@ TEST(ObjectsRealData, RepresentativeObjects) {
   // of the hole-filled surface (5.6e-5 m^3).
   EXPECT_NEAR(by["contactdb+flashlight"].summary["volume"].get<double>(), 5.64e-5, 0.05 * 5.64e-5);
 }
+
+// A cache that cannot be written (here the cache root is a file: as a full disk, not the user's input) is an
+// internal error of that object, told apart from a bad mesh, so `funco objects` exits 1 for it, not 2.
+TEST(ObjectsStage, AnUnwritableCacheIsAnInternalErrorNotBadInput) {
+  fs::path d = make_data_folder("unwritable");
+  const fs::path root = make_temp_dir("unwritable_cache") / "file";
+  write_file_atomic(root, "not a folder");
+  auto r = stages::run_objects_stage(root, read_split(d), small_options());
+  ASSERT_EQ(r[0].status, "error");
+  EXPECT_TRUE(r[0].internal_error) << r[0].error;
+  EXPECT_EQ(r[2].status, "missing");
+  EXPECT_FALSE(r[2].internal_error);
+}
