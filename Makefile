@@ -58,20 +58,24 @@ grasps: build objects
 	$(GRASP_BUILD) --target $(GRASP_FIRST_PASS) --out $(GRASP_SET)
 	$(GRASP_BUILD) $(GRASP_TARGETS) --out $(GRASP_SET)
 
-# Once after a simulator change: re-filter GRASP_SET under the current simulator (resumable), then top it up to the
-# targets as `make grasps` does. The re-filtered pairs carry their counters over, so the new rounds are new
+# Once after a simulator change: re-filter GRASP_SET and HELDOUT_SET under the current simulator (resumable), then
+# top them up to their targets as `make grasps` and `make heldout` do. The re-filtered pairs carry their counters over, so the new rounds are new
 # candidates, and each pair records the key of the run it came from (carried_from, docs/synthesis.md).
 GRASP_REFILTERED ?= out/refilter/train.fgs
+HELDOUT_REFILTERED ?= out/refilter/heldout.fgs
 $(GRASP_REFILTERED): | build objects
 	$(RUN) grasps --filter $(GRASP_SET) --out $@
-grasps-refilter: $(GRASP_REFILTERED)
+$(HELDOUT_REFILTERED): | build objects
+	$(RUN) grasps --filter $(HELDOUT_SET) --out $@
+grasps-refilter: $(GRASP_REFILTERED) $(HELDOUT_REFILTERED)
+	$(GRASP_BUILD) --split validate --target 4 --round 12 --resume-from $(HELDOUT_REFILTERED) --out $(HELDOUT_SET)
 	$(GRASP_BUILD) --target $(GRASP_FIRST_PASS) --resume-from $(GRASP_REFILTERED) --out $(GRASP_SET)
 	$(GRASP_BUILD) $(GRASP_TARGETS) --out $(GRASP_SET)
 
 # Filtered grasps of the seen hands on the held-out objects: only the validation loss of `make train` uses them.
 HELDOUT_SET ?= datasets/synthesised/heldout.fgs
 heldout: build objects
-	$(RUN) grasps --build --split validate --target 4 --round 12 --out $(HELDOUT_SET)
+	$(GRASP_BUILD) --split validate --target 4 --round 12 --out $(HELDOUT_SET)
 
 grasps-stats: build
 	$(RUN) grasps --stats --file $(GRASP_SET)
