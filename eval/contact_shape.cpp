@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "datasets/object/object_cache.hpp"
 #include "models/object/object_model.hpp"
 #include "pipeline/core/error.hpp"
 
@@ -280,6 +281,15 @@ std::shared_ptr<ContactShape> make_demo_shape(const std::string& kind) {
   if (kind == "sphere") return std::make_shared<SphereShape>(0.03);
   if (kind == "cylinder") return std::make_shared<CylinderShape>(0.03, 0.10);
   throw InputError("unknown shape '" + kind + "' (known: box, sphere, cylinder)");
+}
+
+bool is_analytic_object(const std::string& object) { return object.rfind("shape+", 0) == 0; }
+
+std::shared_ptr<const ContactShape> object_shape(const std::filesystem::path& cache_root,
+                                                 const std::filesystem::path& data_dir, const std::string& object) {
+  if (is_analytic_object(object)) return make_demo_shape(object.substr(6));
+  return std::make_shared<GridShape>(
+      std::make_shared<const object::ObjectModel>(object::load_object(cache_root, data_dir, object)));
 }
 
 }  // namespace funco::eval

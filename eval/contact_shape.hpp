@@ -4,6 +4,7 @@
 // and a triangle mesh for rendering. Analytic shapes for tests and benchmarks; GridShape adapts the object
 // models' grid SDF (models/object/sdf.hpp, smooth_grad).
 #include <cmath>
+#include <filesystem>
 #include <memory>
 #include <string>
 #include <vector>
@@ -156,5 +157,11 @@ class GridShape : public ContactShape {
 // "box", "sphere", "cylinder" with the toolkit's demo sizes (a 6 cm cube, r 3 cm sphere, r 3 cm x 10 cm
 // cylinder); InputError otherwise.
 std::shared_ptr<ContactShape> make_demo_shape(const std::string& kind);
+
+// Objects named "shape+box|sphere|cylinder" are the analytic demo shapes; others come from the objects stage.
+bool is_analytic_object(const std::string& object);
+// The contact shape of an objects-stage object (its cached model as a GridShape) or of an analytic shape.
+std::shared_ptr<const ContactShape> object_shape(const std::filesystem::path& cache_root,
+                                                 const std::filesystem::path& data_dir, const std::string& object);
 
 }  // namespace funco::eval

@@ -10,7 +10,6 @@
 #include <nlohmann/json.hpp>
 
 #include "datasets/hand/hand_registry.hpp"
-#include "datasets/object/object_cache.hpp"
 #include "eval/contact_shape.hpp"
 #include "eval/plots.hpp"
 #include "eval/viewer.hpp"
@@ -26,7 +25,6 @@ namespace fs = std::filesystem;
 using nlohmann::json;
 
 namespace {
-
 
 double num(const json& j, const std::string& where) {
   if (!j.is_number()) fail_input(where, "expected a number");
@@ -457,10 +455,9 @@ ReportText format_report(const ReportData& d, const std::vector<ReportImage>& pl
   if (!renders.empty()) {
     doc.h(2, "Sample grasps");
     if (!viewer_page.empty()) {
-      doc.md << "In 3D: [" << viewer_page << "](" << viewer_page
-             << ") (orbit, zoom and pan; hand, object and penetrating points can be switched off).\n\n";
-      doc.html << "<p>In 3D: <a href=\"" << esc(viewer_page) << "\">" << esc(viewer_page)
-               << "</a> (orbit, zoom and pan; hand, object and penetrating points can be switched off).</p>\n";
+      const std::string what = " (orbit, zoom and pan; hand, object, contact and penetrating points can be switched off).";
+      doc.md << "In 3D: [" << viewer_page << "](" << viewer_page << ")" << what << "\n\n";
+      doc.html << "<p>In 3D: <a href=\"" << esc(viewer_page) << "\">" << esc(viewer_page) << "</a>" << esc(what) << "</p>\n";
     }
     for (auto& im : renders) doc.image(im);
   }
@@ -540,7 +537,7 @@ ReportOutput write_report(const std::vector<fs::path>& results, const fs::path& 
     int k = 0;
     // Without a data folder only the parametric hand on demo shapes can be drawn: pick among those.
     auto renderable = [&](const ResultRecord& r) {
-      return !opt.data_dir.empty() || (r.hand == "parametric" && r.object.rfind("shape+", 0) == 0);
+      return !opt.data_dir.empty() || (r.hand == "parametric" && is_analytic_object(r.object));
     };
     std::vector<ResultRecord> candidates;
     for (auto& r : records)
@@ -550,7 +547,6 @@ ReportOutput write_report(const std::vector<fs::path>& results, const fs::path& 
                          " grasp(s) not considered for renders: their hand or object needs the data folder (not found)");
     for (size_t i : pick_renders(candidates, opt.renders)) {
       const ResultRecord& r = candidates[i];
-      const bool shape = r.object.rfind("shape+", 0) == 0;
       const std::string label = r.method + " / " + r.hand + " / " + r.object;
       try {
         auto& hp = hands[r.hand];
@@ -558,19 +554,16 @@ ReportOutput write_report(const std::vector<fs::path>& results, const fs::path& 
         if (r.q.size() != hp->model.dof())
           fail_input(r.source, label + ": q has " + std::to_string(r.q.size()) + " values, the hand " +
                                    std::to_string(hp->model.dof()) + " joints");
-        std::shared_ptr<const ContactShape> demo;
-        std::shared_ptr<const object::ObjectModel> model;
-        if (shape) demo = make_demo_shape(r.object.substr(6));
-        else model = std::make_shared<const object::ObjectModel>(object::load_object(opt.cache_root, opt.data_dir, r.object));
-        const TriMesh mesh = demo ? demo->mesh() : model->mesh;
-        auto sdf = [&](const Eigen::Vector3d& p) { return demo ? demo->sdf(p) : model->sdf.sdf(p); };
+        const auto shape = object_shape(opt.cache_root, opt.data_dir, r.object);
+        const TriMesh mesh = shape->mesh();
+        auto sdf = [&](const Eigen::Vector3d& p) { return shape->sdf(p); };
         std::string title = label + (r.sim.success ? ": success" : ": failed (" + r.sim.failure + ")");
-        auto mm_or_dash = [](double v, double unit, const char* suffix) {
+        auto value_or_dash = [](double v, double unit, const char* suffix) {
           return std::isfinite(v) ? strprintf("%.1f %s", unit * v, suffix) : std::string("-");
         };
         viewer.push_back({title,
-                          title + "; displacement " + mm_or_dash(r.sim.displacement, 100, "cm") +
-                              "; depth at the grasp pose " + mm_or_dash(r.sim.penetration, 1000, "mm"),
+                          title + "; displacement " + value_or_dash(r.sim.displacement, 100, "cm") +
+                              "; depth at the grasp pose " + value_or_dash(r.sim.penetration, 1000, "mm"),
                           grasp_glb(hp->model, hp->functional, r.T_w, {{"grasp", r.q}}, mesh, sdf)});
         cv::Mat img = render_grasp(hp->model, r.T_w, r.q, mesh.vertices, mesh.triangles, title, 320, sdf);
         std::string file = "renders/grasp_" + std::to_string(k++) + ".png";

@@ -2,6 +2,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "eval/simulator.hpp"
 #include "pipeline/core/error.hpp"
 #include "pipeline/core/io.hpp"
 
@@ -27,6 +28,18 @@ std::string base64(const std::string& bytes) {
     out += '=';
   }
   return out;
+}
+
+std::vector<GraspScene> grasp_scenes(const HandModel& m, const FunctionalHand& fh, const Eigen::VectorXd& q,
+                                     bool with_states) {
+  std::vector<GraspScene> scenes{{"grasp", q}};
+  if (!with_states) return scenes;
+  const SimOptions sim;
+  Eigen::VectorXd outer, inner;
+  closing_targets(m, fh, q, sim.open_fraction, sim.squeeze_fraction, outer, inner);
+  scenes.push_back({"outer (simulation start)", outer});
+  scenes.push_back({"inner (closing set-point)", inner});
+  return scenes;
 }
 
 std::vector<fs::path> write_viewer(const fs::path& out, const std::vector<ViewerGrasp>& grasps) {

@@ -6,6 +6,8 @@
 #include <string>
 #include <vector>
 
+#include "models/hand/grasp_gltf.hpp"
+
 namespace funco::eval {
 
 struct ViewerGrasp {
@@ -16,6 +18,11 @@ struct ViewerGrasp {
 
 // Writes out/viewer.html and out/viewer/*; returns the files written. InputError when `grasps` is empty.
 std::vector<std::filesystem::path> write_viewer(const std::filesystem::path& out, const std::vector<ViewerGrasp>& grasps);
+
+// The scenes of a grasp in 3D: the grasp itself, then (with_states) the simulator's outer (start) and inner
+// (closing set-point) joint states at the same wrist pose (closing_targets, default SimOptions).
+std::vector<GraspScene> grasp_scenes(const HandModel& m, const FunctionalHand& fh, const Eigen::VectorXd& q,
+                                     bool with_states);
 
 // Standard base64 (RFC 4648, with padding).
 std::string base64(const std::string& bytes);

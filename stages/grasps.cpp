@@ -378,7 +378,7 @@ nlohmann::json grasp_set_stats(const fs::path& data_dir, const std::vector<grasp
       const auto& r = records[i];
       ++per_object[r.object];
       auto it = split_of.find(r.object);
-      ++per_split[it == split_of.end() ? (is_analytic_object(r.object) ? "shape" : "unknown") : it->second];
+      ++per_split[it == split_of.end() ? (eval::is_analytic_object(r.object) ? "shape" : "unknown") : it->second];
       T.push_back(Pose::from(r.T_w)), q.push_back(r.q);
     }
     std::vector<eval::SimResult> all(idx.size());

@@ -15,18 +15,9 @@ namespace funco {
 
 namespace fs = std::filesystem;
 
-bool is_analytic_object(const std::string& object) { return object.rfind("shape+", 0) == 0; }
-
 object::ObjectModel object_model(const fs::path& cache_root, const fs::path& data_dir, const std::string& object) {
-  if (!is_analytic_object(object)) return object::load_object(cache_root, data_dir, object);
+  if (!eval::is_analytic_object(object)) return object::load_object(cache_root, data_dir, object);
   return synth::demo_object(object.substr(6));  // the sizes of eval::make_demo_shape
-}
-
-std::shared_ptr<const eval::ContactShape> object_shape(const fs::path& cache_root, const fs::path& data_dir,
-                                                       const std::string& object) {
-  if (is_analytic_object(object)) return eval::make_demo_shape(object.substr(6));
-  return std::make_shared<eval::GridShape>(
-      std::make_shared<const object::ObjectModel>(object::load_object(cache_root, data_dir, object)));
 }
 
 nlohmann::json hand_key(const fs::path& data_dir, const std::string& hand) {
@@ -36,7 +27,7 @@ nlohmann::json hand_key(const fs::path& data_dir, const std::string& hand) {
 }
 
 nlohmann::json object_key(const fs::path& data_dir, const std::string& object) {
-  if (is_analytic_object(object)) return object;
+  if (eval::is_analytic_object(object)) return object;
   return object::object_cache_key(object::find_object(data_dir, object).mesh_path, {});
 }
 
@@ -64,7 +55,7 @@ std::vector<eval::SimResult> simulate_records(const fs::path& cache_root, const 
     const auto& [hand, object] = ho;
     if (!hands.count(hand)) hands.emplace(hand, load_hand(data_dir, hand));
     const LoadedHand& h = hands.at(hand);
-    auto shape = object_shape(cache_root, data_dir, object);
+    auto shape = eval::object_shape(cache_root, data_dir, object);
     std::unique_ptr<eval::GraspEngine> sim;
     if (engine == "mujoco")
       sim = std::make_unique<eval::MujocoSimulator>(h.model, h.functional, shape,

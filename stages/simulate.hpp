@@ -16,13 +16,9 @@
 
 namespace funco {
 
-// Objects named "shape+box|sphere|cylinder" are the analytic demo shapes; others come from the objects stage.
-bool is_analytic_object(const std::string& object);
 // The object model (mesh, samples, SDF) of an objects-stage object or of an analytic shape (built, same size).
 object::ObjectModel object_model(const std::filesystem::path& cache_root, const std::filesystem::path& data_dir,
                                  const std::string& object);
-std::shared_ptr<const eval::ContactShape> object_shape(const std::filesystem::path& cache_root,
-                                                       const std::filesystem::path& data_dir, const std::string& object);
 
 // Cache-key fragments: what a simulation of this hand / object depends on (annotation + URDF, mesh + build).
 nlohmann::json hand_key(const std::filesystem::path& data_dir, const std::string& hand);

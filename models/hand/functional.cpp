@@ -2,12 +2,12 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
 #include <map>
 #include <queue>
 #include <set>
 
 #include "pipeline/core/error.hpp"
+#include "pipeline/core/format.hpp"
 
 namespace funco {
 
@@ -158,17 +158,12 @@ FunctionalHand build_functional(const HandModel& m, const Annotation& a, const F
   {
     auto origin = [&](const Resolved& r) { return ws.link[r.frame_link].t; };
     auto forward = [&](const Resolved& r) { return Eigen::Vector3d(ws.link[r.frame_link].R * r.axes.col(0)); };
-    auto fmt = [](double x) {
-      char b[16];
-      std::snprintf(b, sizeof b, "%.2f", x);
-      return std::string(b);
-    };
     Eigen::Vector3d thumb_base = Eigen::Vector3d::Zero(), bases = Eigen::Vector3d::Zero();  // bases: the other digits'
     bool has_thumb = false;
     int n_bases = 0;
     for (size_t i = 1; i < res.size(); ++i) {
       const Digit digit = slots()[res[i].spec->slot].digit;
-      const bool first = slots()[res[i - 1].spec->slot].digit != digit || i == 1;
+      const bool first = slots()[res[i - 1].spec->slot].digit != digit;  // res[0] is the wrist
       if (first && digit == Digit::Thumb) thumb_base = origin(res[i]), has_thumb = true;
       else if (first) bases += origin(res[i]), ++n_bases;
       // The segment this part spans: to the next part of its digit, or from the previous one for the last part.
@@ -183,7 +178,7 @@ FunctionalHand build_functional(const HandModel& m, const Annotation& a, const F
       if (cosv < 0.3)
         fail_input(res[i].spec->where,
                    "forward: should point down the finger, from " + m.links[from->frame_link].name + " toward " +
-                       m.links[to->frame_link].name + ", but its cosine with that direction is " + fmt(cosv) +
+                       m.links[to->frame_link].name + ", but its cosine with that direction is " + strprintf("%.2f", cosv) +
                        (cosv < -0.5 ? " (flip its sign)" : " (is it the closing axis, or the axis of another link's frame?)"));
     }
     // The wrist's forward points from the thumb's base toward the other digits' bases: up the palm on a hand,
@@ -199,7 +194,7 @@ FunctionalHand build_functional(const HandModel& m, const Annotation& a, const F
         fail_input(res[0].spec->where, std::string("forward: should point from ") +
                                            (has_thumb ? "the thumb's base" : "the palm's middle") +
                                            " toward the other fingers' bases, but its cosine with that direction is " +
-                                           fmt(cosv) + (cosv < -0.5 ? " (flip its sign)" : ""));
+                                           strprintf("%.2f", cosv) + (cosv < -0.5 ? " (flip its sign)" : ""));
     }
   }
 

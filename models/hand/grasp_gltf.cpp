@@ -1,5 +1,6 @@
 #include "models/hand/grasp_gltf.hpp"
 
+#include "models/hand/hand_render.hpp"
 #include "models/mesh/covering.hpp"
 #include "models/render/canvas.hpp"
 #include "models/render/gltf.hpp"
@@ -31,13 +32,12 @@ std::string grasp_glb(const HandModel& m, const FunctionalHand& fh, const Pose& 
                       const TriMesh& object, const std::function<double(const Eigen::Vector3d&)>& object_sdf,
                       const std::string& extras_json) {
   gltf::GlbWriter w("funco export");
-  std::vector<int> link_digit(m.links.size(), -1);
-  for (const auto& p : fh.parts)
-    for (int k : p.links) link_digit[size_t(k)] = int(p.digit);
+  const std::vector<cv::Scalar> colours = link_colours(m, fh);
   // The object in the PNG renders' colour (models/hand/grasp_render.cpp), a sand orange no digit uses.
   const int object_node = object.vertices.empty() ? -1 : w.add_mesh("object", object.vertices, object.triangles, rgba({90, 170, 230}));
-  std::vector<std::vector<Eigen::Vector3d>> covering(m.links.size());
-  for (size_t k = 0; k < m.links.size(); ++k) covering[k] = covering_points(m.links[k].geometry(), 0.001);
+  std::vector<std::vector<Eigen::Vector3d>> covering(m.links.size());  // only needed to colour points by the SDF
+  if (object_sdf)
+    for (size_t k = 0; k < m.links.size(); ++k) covering[k] = covering_points(m.links[k].geometry(), 0.001);
   FkWorkspace ws(m);
   for (const auto& scene : scenes) {
     forward_kinematics(m, T_w, m.clamp(scene.q), ws);
@@ -50,11 +50,8 @@ std::string grasp_glb(const HandModel& m, const FunctionalHand& fh, const Pose& 
       std::vector<Eigen::Vector3d> world;
       world.reserve(g.vertices.size());
       for (const auto& v : g.vertices) world.push_back(ws.link[k] * v);
-      const int d = link_digit[k];
-      const cv::Scalar colour = d < 0 ? cv::Scalar(200, 200, 200) : d == 0 ? cv::Scalar(160, 160, 160) : palette(d);
-      nodes.push_back(w.add_mesh(scene.name + "/" + m.links[k].name, world, g.triangles, rgba(colour)));
+      nodes.push_back(w.add_mesh(scene.name + "/" + m.links[k].name, world, g.triangles, rgba(colours[k])));
       for (const auto& p : covering[k]) {
-        if (!object_sdf) break;
         const Eigen::Vector3d x = ws.link[k] * p;
         const double d = object_sdf(x);
         if (d < -kShownDepth) inside.push_back(x);

@@ -9,14 +9,19 @@
 
 namespace funco {
 
+std::vector<cv::Scalar> link_colours(const HandModel& m, const FunctionalHand& fh) {
+  std::vector<cv::Scalar> colours(m.links.size(), cv::Scalar(200, 200, 200));
+  for (size_t i = 0; i < fh.parts.size(); ++i)
+    for (int k : fh.parts[i].links) colours[size_t(k)] = i == 0 ? cv::Scalar(160, 160, 160) : palette(int(fh.parts[i].digit));
+  return colours;
+}
+
 cv::Mat render_functional_hand(const HandModel& m, const FunctionalHand& fh, const Eigen::VectorXd& q, int size) {
   FkWorkspace ws(m);
   forward_kinematics(m, Pose::identity(), q, ws);
   std::vector<Pose> poses;
   part_poses(fh, ws, poses);
-  std::vector<int> link_part(m.links.size(), -1);
-  for (size_t i = 0; i < fh.parts.size(); ++i)
-    for (int k : fh.parts[i].links) link_part[k] = int(i);
+  const std::vector<cv::Scalar> colours = link_colours(m, fh);
 
   Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e300), hi = -lo;
   for (size_t k = 0; k < m.links.size(); ++k)
@@ -31,11 +36,8 @@ cv::Mat render_functional_hand(const HandModel& m, const FunctionalHand& fh, con
   std::vector<cv::Mat> views;
   for (auto [dir, title] : {std::pair{Eigen::Vector3d(-c), "palm view"}, std::pair{Eigen::Vector3d(-l), "side view"}}) {
     Canvas cv(size, size, Canvas::look(dir, f), lo, hi);
-    for (size_t k = 0; k < m.links.size(); ++k) {
-      int p = link_part[k];
-      cv::Scalar col = p < 0 ? cv::Scalar(200, 200, 200) : p == 0 ? cv::Scalar(160, 160, 160) : palette(int(fh.parts[p].digit));
-      cv.triangles(m.links[k].visual.vertices, m.links[k].visual.triangles, ws.link[k], col);
-    }
+    for (size_t k = 0; k < m.links.size(); ++k)
+      cv.triangles(m.links[k].visual.vertices, m.links[k].visual.triangles, ws.link[k], colours[k]);
     for (size_t i = 0; i < fh.parts.size(); ++i) {
       std::vector<Eigen::Vector3d> region;
       for (size_t j = 0; j < fh.parts[i].cloud.size(); ++j)

@@ -45,6 +45,7 @@ Eigen::Vector3d Canvas::project(const Eigen::Vector3d& p) const {
 
 void Canvas::triangles(const std::vector<Eigen::Vector3d>& V, const std::vector<std::array<int, 3>>& F, const Pose& T,
                        const cv::Scalar& bgr) {
+  if (F.empty()) return;
   const Eigen::Vector3d light = Eigen::Vector3d(-0.3, -0.5, 1).normalized();  // in view coordinates
   std::vector<Eigen::Vector3d> P(V.size());
   for (size_t i = 0; i < V.size(); ++i) P[i] = project(T * V[i]);

@@ -29,12 +29,11 @@ int GlbWriter::add_accessor(const void* data, size_t bytes, size_t count, bool f
   const size_t offset = bin_.size();
   bin_.append(static_cast<const char*>(data), bytes);
   bin_.resize((bin_.size() + 3) / 4 * 4, '\0');
-  nlohmann::json view = {{"buffer", 0}, {"byteOffset", offset}, {"byteLength", bytes}, {"target", target}};
-  views_.push_back(view.dump());
+  views_.push_back({{"buffer", 0}, {"byteOffset", offset}, {"byteLength", bytes}, {"target", target}});
   nlohmann::json acc = {{"bufferView", views_.size() - 1}, {"componentType", floats ? kFloat : kUnsignedInt},
                         {"count", count}, {"type", floats ? "VEC3" : "SCALAR"}};
   if (lo && hi) acc["min"] = {(*lo)[0], (*lo)[1], (*lo)[2]}, acc["max"] = {(*hi)[0], (*hi)[1], (*hi)[2]};
-  accessors_.push_back(acc.dump());
+  accessors_.push_back(std::move(acc));
   return int(accessors_.size()) - 1;
 }
 
@@ -43,7 +42,7 @@ int GlbWriter::add_material(const Rgba& c) {
                                                 {"roughnessFactor", 0.8}}},
                       {"doubleSided", true}};
   if (c[3] < 1) m["alphaMode"] = "BLEND";
-  materials_.push_back(m.dump());
+  materials_.push_back(std::move(m));
   return int(materials_.size()) - 1;
 }
 
@@ -79,7 +78,7 @@ int GlbWriter::add_points(const std::string& name, const std::vector<Eigen::Vect
 }
 
 void GlbWriter::add_scene(const std::string& name, const std::vector<int>& nodes, const std::string& extras_json) {
-  scenes_.push_back({name, extras_json, nodes});
+  scenes_.push_back({name, nlohmann::json::parse(extras_json), nodes});
 }
 
 std::string GlbWriter::bytes() const {
@@ -91,7 +90,7 @@ std::string GlbWriter::bytes() const {
   for (const auto& s : scenes_) {
     for (int n : s.nodes)
       if (n < 0 || size_t(n) >= nodes_.size()) throw std::invalid_argument("gltf scene '" + s.name + "': no node " + std::to_string(n));
-    j["scenes"].push_back({{"name", s.name}, {"nodes", s.nodes}, {"extras", nlohmann::json::parse(s.extras)}});
+    j["scenes"].push_back({{"name", s.name}, {"nodes", s.nodes}, {"extras", s.extras}});
   }
   j["nodes"] = nlohmann::json::array();
   j["meshes"] = nlohmann::json::array();
@@ -103,10 +102,9 @@ std::string GlbWriter::bytes() const {
     j["meshes"].push_back({{"name", p.name}, {"primitives", {prim}}});
     j["nodes"].push_back({{"name", p.name}, {"mesh", i}});
   }
-  for (const char* key : {"accessors", "bufferViews", "materials"}) j[key] = nlohmann::json::array();
-  for (const auto& a : accessors_) j["accessors"].push_back(nlohmann::json::parse(a));
-  for (const auto& v : views_) j["bufferViews"].push_back(nlohmann::json::parse(v));
-  for (const auto& m : materials_) j["materials"].push_back(nlohmann::json::parse(m));
+  j["accessors"] = accessors_;
+  j["bufferViews"] = views_;
+  j["materials"] = materials_;
   if (!bin_.empty()) j["buffers"] = {{{"byteLength", bin_.size()}}};
 
   std::string json = j.dump();

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include <Eigen/Core>
+#include <nlohmann/json.hpp>
 
 namespace funco::gltf {
 
@@ -36,7 +37,8 @@ class GlbWriter {
     int material = -1;
   };
   struct Scene {
-    std::string name, extras;
+    std::string name;
+    nlohmann::json extras;
     std::vector<int> nodes;
   };
   int add_accessor(const void* data, size_t bytes, size_t count, bool floats, const Eigen::Vector3f* lo,
@@ -44,7 +46,7 @@ class GlbWriter {
   int add_material(const Rgba& colour);
   std::string generator_;
   std::string bin_;                    // the BIN chunk, every view 4-byte aligned
-  std::vector<std::string> accessors_, views_, materials_;  // JSON objects
+  std::vector<nlohmann::json> accessors_, views_, materials_;
   std::vector<Primitive> nodes_;       // one node = one mesh = one primitive
   std::vector<Scene> scenes_;
 };

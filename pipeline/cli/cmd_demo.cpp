@@ -9,6 +9,7 @@
 #include "datasets/hand/hand_registry.hpp"
 #include "eval/grasp_seed.hpp"
 #include "eval/simulator.hpp"
+#include "eval/viewer.hpp"
 #include "models/hand/grasp_render.hpp"
 #include "models/hand/hand_render.hpp"
 #include "models/render/canvas.hpp"
@@ -122,12 +123,8 @@ Registrar demo_cmd("demo", "run the main job on the embedded default and write a
                                                    320, sdf));
       // The same grasp in 3D, with the simulator's start and set-point states as further scenes.
       const std::string glb = std::string("grasps/parametric_") + shape + ".glb";
-      Eigen::VectorXd outer, inner;
-      eval::closing_targets(p.model, p.functional, grasp.q, eval::SimOptions{}.open_fraction,
-                            eval::SimOptions{}.squeeze_fraction, outer, inner);
       write_file_atomic(dir / glb, grasp_glb(p.model, p.functional, grasp.T_w,
-                                             {{"grasp", grasp.q}, {"outer (simulation start)", outer}, {"inner (closing set-point)", inner}},
-                                             mesh, sdf));
+                                             eval::grasp_scenes(p.model, p.functional, grasp.q, true), mesh, sdf));
       md << "| parametric | " << sim.shape().name() << " | " << (r.success ? "held" : "failed: " + r.failure) << " | "
          << r.penetration * 1000 << " | " << r.displacement * 1000 << " | " << r.links_in_contact << " | " << r.cpu_seconds << " | ![" << shape << "](" << png << ") | ["
          << shape << ".glb](" << glb << ") |\n";

@@ -173,7 +173,7 @@ std::vector<BenchResult> bench_eval(const Globals& g) {
     std::shared_ptr<const object::ObjectModel> model;  // a real object: loaded once for the simulator and the synthesiser
     if (!data.empty()) model = std::make_shared<const object::ObjectModel>(object_model(g.cache_dir(), data, c.object));
     std::shared_ptr<const eval::ContactShape> shape =
-        model ? std::make_shared<eval::GridShape>(model) : object_shape(g.cache_dir(), data, c.object);
+        model ? std::make_shared<eval::GridShape>(model) : eval::object_shape(g.cache_dir(), data, c.object);
     eval::SimOptions welded, unwelded;
     welded.filter_mode = unwelded.filter_mode = true;
     unwelded.weld_held_joints = false;

@@ -3,7 +3,7 @@
 #include <sstream>
 
 #include "datasets/hand/hand_registry.hpp"
-#include "eval/simulator.hpp"
+#include "eval/viewer.hpp"
 #include "models/hand/grasp_gltf.hpp"
 #include "pipeline/cli/command.hpp"
 #include "pipeline/core/error.hpp"
@@ -15,7 +15,7 @@
 namespace funco::cli {
 namespace {
 
-// "1,3-5" -> {0, 2, 3, 4} (rows count from 1, as in `funco report`); empty: every row.
+// "1,3-5" -> {0, 2, 3, 4} (rows count from 1, as in the output file names); empty: every row.
 std::vector<size_t> parse_rows(const std::string& spec, size_t count) {
   std::vector<size_t> rows;
   if (spec.empty()) {
@@ -61,15 +61,8 @@ Registrar export_cmd("export", "write grasps as binary glTF (.glb): hand, object
       if (r.q.size() != h.model.dof())
         fail_input(grasps_file, "row " + std::to_string(i + 1) + ": hand '" + r.hand + "' has " + std::to_string(h.model.dof()) +
                                     " joints, the record gives " + std::to_string(r.q.size()));
-      auto shape = object_shape(g.cache_dir(), data, r.object);
-      std::vector<GraspScene> scenes{{"grasp", r.q}};
-      if (states) {
-        const eval::SimOptions sim;
-        Eigen::VectorXd outer, inner;
-        eval::closing_targets(h.model, h.functional, r.q, sim.open_fraction, sim.squeeze_fraction, outer, inner);
-        scenes.push_back({"outer (simulation start)", outer});
-        scenes.push_back({"inner (closing set-point)", inner});
-      }
+      auto shape = eval::object_shape(g.cache_dir(), data, r.object);
+      const auto scenes = eval::grasp_scenes(h.model, h.functional, r.q, states);
       nlohmann::json extras = {{"hand", r.hand}, {"object", r.object}, {"method", r.method}, {"row", i + 1}};
       const std::string bytes = grasp_glb(h.model, h.functional, Pose::from(r.T_w), scenes, shape->mesh(),
                                           [&](const Eigen::Vector3d& p) { return shape->sdf(p); }, extras.dump());
