@@ -20,6 +20,7 @@
 #include "models/nn/kernels.hpp"
 #include "pipeline/core/error.hpp"
 #include "pipeline/core/io.hpp"
+#include "pipeline/core/parallel.hpp"
 #include "stages/grasp_files.hpp"
 
 namespace funco {
@@ -179,14 +180,18 @@ std::string refinement_suffix(GenerateOptions::Refinement r) {
 void refine_grasps(const LoadedHand& hand, const object::ObjectModel& object, GenerateOptions::Refinement r,
                    std::vector<grasps::GraspRecord>& records, int jobs) {
   if (r == GenerateOptions::Refinement::none) return;
-  synth::SynthOptions so;
-  so.jobs = jobs;
-  if (r == GenerateOptions::Refinement::clear) so.weights.contact = so.weights.force_closure = 0;
-  const synth::GraspSynthesizer syn(hand.model, hand.functional, object, so);
-  for (auto& rec : records) {
-    rec = syn.refine(rec);
+  // Both end with the clearing LM (no pull toward contacts), so what the contact term left inside is pushed out too.
+  synth::SynthOptions clear_options;
+  clear_options.weights.contact = clear_options.weights.force_closure = 0;
+  const synth::GraspSynthesizer clear(hand.model, hand.functional, object, clear_options);
+  std::optional<synth::GraspSynthesizer> full;
+  if (r == GenerateOptions::Refinement::full) full.emplace(hand.model, hand.functional, object, synth::SynthOptions{});
+  parallel_for(records.size(), jobs, [&](size_t i) {
+    grasps::GraspRecord& rec = records[i];
+    if (full) rec = full->refine(rec, kSurfaceRounds);
+    rec = clear.refine(rec, kSurfaceRounds);
     rec.method += refinement_suffix(r);
-  }
+  });
 }
 
 GenerateResult run_generate_stage(const fs::path& cache_root, const fs::path& data_dir, const GenerateOptions& opt) {

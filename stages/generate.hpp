@@ -28,11 +28,16 @@ struct GenerateOptions {
   int jobs = 0;
   model::SamplingOverrides sampling;  // DDIM steps / η / noise scale; negative: the checkpoint config's
   // After the IK, neither part of the paper's method (their time counts as IK; the records' method gets the suffix):
-  // full = the synthesiser's LM refinement (contact, force closure, penetration, self, limits; "+refine");
-  // clear = the same LM on the penetration, self and limit terms only, i.e. the hand moved just out of the
-  // object with no pull toward contacts ("+clear").
+  // clear = the synthesiser's LM on the penetration, self and limit terms only, i.e. the hand moved just out of
+  // the object with no pull toward contacts ("+clear"); full = first its whole energy (contact, force closure as
+  // well), then the clearing ("+refine"). Each LM is repeated with the overlaps the real-surface measure still finds
+  // (kSurfaceRounds; GraspSynthesizer::refine), so the grasps are clear on the evaluator's measure.
   enum class Refinement { none, clear, full } refinement = Refinement::none;
 };
+
+// Real-surface rounds of each refinement LM: on 180 generated grasps, 4 rounds took --clear's median depth at the
+// grasp pose from 6.5 mm (the coarse samples alone) to 0.8 mm, --refine's to 0.5 mm (docs/model.md).
+constexpr int kSurfaceRounds = 4;
 
 // "" / "+clear" / "+refine": what a refinement appends to the records' method.
 std::string refinement_suffix(GenerateOptions::Refinement r);

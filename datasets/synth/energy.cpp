@@ -89,7 +89,10 @@ void GraspEnergy::set_link_pairs(std::vector<Capsule> capsules, std::vector<std:
 
 EnergyWorkspace GraspEnergy::workspace() const { return EnergyWorkspace(m_, max_rows_, int(contacts_.size())); }
 
-double GraspEnergy::evaluate(const Pose& T_w, const Eigen::VectorXd& q, EnergyWorkspace& ws, bool jac) const {
+double GraspEnergy::evaluate(const Pose& T_w, const Eigen::VectorXd& q, EnergyWorkspace& ws, bool jac,
+                             const std::vector<Overlap>* overlaps) const {
+  if (const int need = max_rows_ + (overlaps ? int(overlaps->size()) : 0); ws.r.size() < need)
+    ws.r.resize(need), ws.J.resize(need, ws.J.cols());
   forward_kinematics(m_, T_w, q, ws.fk);
   const double L = w_.length_unit;
   EnergyTerms t;
@@ -180,6 +183,32 @@ double GraspEnergy::evaluate(const Pose& T_w, const Eigen::VectorXd& q, EnergyWo
     point_jacobian(m_, ws.fk, s.link, y, ws.Jp);
     ws.J.row(row).noalias() = (-ap * g.transpose()) * ws.Jp;
   }
+  // Overlaps the real-surface measure found: hand points as samples, object points against their link's surface.
+  if (overlaps)
+    for (const Overlap& o : *overlaps) {
+      const Pose& P = ws.fk.link[size_t(o.link)];
+      const Eigen::Vector3d y = P * o.link_point;
+      if (!o.object_side) {
+        double v = jac ? sdf_.sdf_and_grad(y, g) : sdf_.sdf(y);
+        if (v >= 0) continue;
+        int row = push(-ap * v, t.penetration);
+        if (jac) {
+          point_jacobian(m_, ws.fk, o.link, y, ws.Jp);
+          ws.J.row(row).noalias() = (-ap * g.transpose()) * ws.Jp;
+        }
+        continue;
+      }
+      const Eigen::Vector3d n = P.R * o.link_normal, d = y - o.object_point;
+      const double v = n.dot(d);
+      if (v <= 0) continue;
+      int row = push(ap * v, t.penetration);
+      if (jac) {  // dv = dn·d + n·dy, with dn = J(y + n) − J(y)
+        point_jacobian(m_, ws.fk, o.link, y, ws.Jp);
+        point_jacobian(m_, ws.fk, o.link, y + n, ws.Jq);
+        ws.Jq -= ws.Jp;
+        ws.J.row(row).noalias() = ap * (d.transpose() * ws.Jq + n.transpose() * ws.Jp);
+      }
+    }
   // Joint-limit hinge.
   const double al = std::sqrt(w_.limit);
   for (int d = 0; d < m_.dof(); ++d) {

@@ -9,6 +9,9 @@
 //   links        r_ab= √w_link max(ρ_a + ρ_b − dist(seg_a, seg_b), 0) / L  capsule proxies of links on
 //                different branches (capsules.hpp), so refinement pulls crossing fingers apart
 //   limits       r_d = √w_lim (max(q_d − hi_d, 0) + min(q_d − lo_d, 0))
+//   overlaps     (optional, per call) points the real-surface measure found overlapping (SurfaceDepth::overlaps):
+//                a hand point y_k as a penetration sample; an object point p_k inside a link as the half-space
+//                of the link's surface point y_k with outward normal n_k: r_k = √w_pen max(n_k·(y_k − p_k), 0) / L
 // Contact points: per finger, the interaction-region point of its most distal part nearest the region
 // centroid; per palm, the same on the wrist part. Closing directions: the parts' canonical closing axes.
 // The Jacobian is analytic (point_jacobian; dc = J(x + c) − J(x)); the SDF gradient is the exact gradient of
@@ -19,6 +22,7 @@
 
 #include "models/hand/functional.hpp"
 #include "models/hand/hand_model.hpp"
+#include "models/hand/surface_depth.hpp"
 #include "datasets/synth/capsules.hpp"
 #include "models/object/sdf.hpp"
 
@@ -46,7 +50,7 @@ struct EnergyTerms {
   double contact = 0, force_closure = 0, penetration = 0, self = 0, link_self = 0, limit = 0, total = 0;
 };
 
-// Per-thread scratch: sized once, evaluate() never allocates.
+// Per-thread scratch: sized once, evaluate() allocates only when given more overlaps than before.
 struct EnergyWorkspace {
   FkWorkspace fk;
   Eigen::VectorXd r;
@@ -65,8 +69,10 @@ class GraspEnergy {
   GraspEnergy(const HandModel& m, const FunctionalHand& fh, const object::SdfGrid& sdf, Eigen::Vector3d com, double scale,
               std::vector<SurfaceSample> samples, EnergyWeights w);
 
-  // E at (T_w, q); with jacobian=true also ws.r / ws.J (first ws.rows rows), so ∇E = Jᵀr.
-  double evaluate(const Pose& T_w, const Eigen::VectorXd& q, EnergyWorkspace& ws, bool jacobian) const;
+  // E at (T_w, q); with jacobian=true also ws.r / ws.J (first ws.rows rows), so ∇E = Jᵀr. overlaps (link-frame
+  // points fixed to their links, object points fixed to the object) add their penetration rows; ws grows for them.
+  double evaluate(const Pose& T_w, const Eigen::VectorXd& q, EnergyWorkspace& ws, bool jacobian,
+                  const std::vector<Overlap>* overlaps = nullptr) const;
   EnergyWorkspace workspace() const;
   // Capsule proxies and the index pairs of them the link term tests (capsule_pairs); call before workspace().
   void set_link_pairs(std::vector<Capsule> capsules, std::vector<std::pair<int, int>> pairs);

@@ -175,14 +175,15 @@ EnergyWorkspace& GraspSynthesizer::thread_workspace() const {
 }
 
 // Levenberg-Marquardt on the energy from (T, q), steps bounded per iteration; returns the final energy.
-double GraspSynthesizer::lm_refine(Pose& T, Eigen::VectorXd& q, EnergyWorkspace& ws) const {
+double GraspSynthesizer::lm_refine(Pose& T, Eigen::VectorXd& q, EnergyWorkspace& ws,
+                                   const std::vector<Overlap>* overlaps) const {
   const GraspEnergy& E = *impl_->energy;
   const int N = E.dims();
   thread_local Eigen::MatrixXd A;
   thread_local Eigen::VectorXd grad, delta, qt;
   thread_local Eigen::LDLT<Eigen::MatrixXd> ldlt;
   A.resize(N, N), grad.resize(N), delta.resize(N);
-  double e = E.evaluate(T, q, ws, true);
+  double e = E.evaluate(T, q, ws, true, overlaps);
   double lambda = opt_.lm_lambda;
   for (int it = 0; it < opt_.refine_iterations; ++it) {
     auto Jr = ws.J.topRows(ws.rows);
@@ -204,7 +205,7 @@ double GraspSynthesizer::lm_refine(Pose& T, Eigen::VectorXd& q, EnergyWorkspace&
       Pose Tt = T;
       qt = q;
       apply_step(delta, Tt, qt);
-      double et = E.evaluate(Tt, qt, ws, false);
+      double et = E.evaluate(Tt, qt, ws, false, overlaps);
       if (et < e) {
         T = Tt, q = qt, accepted = true;
         lambda = std::max(lambda * 0.3, 1e-7);
@@ -213,18 +214,44 @@ double GraspSynthesizer::lm_refine(Pose& T, Eigen::VectorXd& q, EnergyWorkspace&
       }
     }
     if (!accepted) break;
-    e = E.evaluate(T, q, ws, true);
+    e = E.evaluate(T, q, ws, true, overlaps);
   }
   return e;
 }
 
-grasps::GraspRecord GraspSynthesizer::refine(const grasps::GraspRecord& r) const {
+namespace {
+
+// Adds to `active` the deepest of `found`, no two of one link and side within `spacing` of each other (or of a point
+// already active), at most `limit` of them: enough to hold a region of overlap back, few enough for a small LM.
+void add_overlaps(std::vector<Overlap> found, std::vector<Overlap>& active, double spacing, size_t limit) {
+  std::sort(found.begin(), found.end(), [](const Overlap& a, const Overlap& b) { return a.depth > b.depth; });
+  size_t added = 0;
+  for (const Overlap& o : found) {
+    if (added == limit) break;
+    const bool near = std::any_of(active.begin(), active.end(), [&](const Overlap& a) {
+      return a.link == o.link && a.object_side == o.object_side &&
+             (o.object_side ? (a.object_point - o.object_point) : (a.link_point - o.link_point)).norm() < spacing;
+    });
+    if (!near) active.push_back(o), ++added;
+  }
+}
+
+}  // namespace
+
+grasps::GraspRecord GraspSynthesizer::refine(const grasps::GraspRecord& r, int surface_rounds, double surface_tolerance) const {
   if (r.q.size() != model_.dof())
     fail_input("GraspSynthesizer::refine", "q has " + std::to_string(r.q.size()) + " values, hand '" + model_.name + "' has " + std::to_string(model_.dof()));
   EnergyWorkspace& ws = thread_workspace();
   Pose T = Pose::from(r.T_w);
   Eigen::VectorXd q = model_.clamp(r.q);
   lm_refine(T, q, ws);
+  std::vector<Overlap> active;
+  for (int round = 0; round < surface_rounds; ++round) {
+    auto found = impl_->depth->overlaps(T, q, surface_tolerance);
+    if (found.empty()) break;
+    add_overlaps(std::move(found), active, 0.002, 256);
+    lm_refine(T, q, ws, &active);
+  }
   grasps::GraspRecord out = r;
   out.T_w = T.iso();
   out.q = model_.clamp(q);

@@ -98,8 +98,12 @@ class GraspSynthesizer {
   std::optional<grasps::GraspRecord> candidate(uint64_t seed, SynthStats* stats = nullptr) const;
 
   // The refinement step alone (LM on the energy, no rejection) from a given grasp, e.g. a generated one:
-  // same hand, q clamped to the limits; score = final energy.
-  grasps::GraspRecord refine(const grasps::GraspRecord& grasp) const;
+  // same hand, q clamped to the limits; score = final energy. Then up to surface_rounds times: where the real
+  // surfaces still overlap by more than surface_tolerance (SurfaceDepth, the validity rule's measure, which finds
+  // what the coarse samples miss: edges between them, object corners inside a link), those points join the
+  // penetration term and LM runs again, so the result is clear on the measure the evaluator uses.
+  grasps::GraspRecord refine(const grasps::GraspRecord& grasp, int surface_rounds = 0,
+                             double surface_tolerance = 0.0005) const;
   const GraspEnergy& energy() const;
   const SynthOptions& options() const { return opt_; }
   // Seed of attempt i of generate(seed): splitmix64 of both, 63 bits (fits record.seed).
@@ -109,7 +113,7 @@ class GraspSynthesizer {
 
  private:
   EnergyWorkspace& thread_workspace() const;
-  double lm_refine(Pose& T, Eigen::VectorXd& q, EnergyWorkspace& ws) const;
+  double lm_refine(Pose& T, Eigen::VectorXd& q, EnergyWorkspace& ws, const std::vector<Overlap>* overlaps = nullptr) const;
   const HandModel& model_;
   const FunctionalHand& fh_;
   const object::ObjectModel& object_;

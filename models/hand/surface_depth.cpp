@@ -71,7 +71,7 @@ void SurfaceDepth::bin_points(LinkSurface& s, const Eigen::AlignedBox3d& box) {
   for (size_t k = 0; k < s.points.size(); ++k) s.cell_points[size_t(fill[size_t(cell_of[k])]++)] = int(k);
 }
 
-double SurfaceDepth::depth_inside(const LinkSurface& s, const Eigen::Vector3d& p, double h) const {
+std::pair<double, int> SurfaceDepth::depth_inside(const LinkSurface& s, const Eigen::Vector3d& p, double h) const {
   // The covering points within h + radius: a point inside the link is within its depth (<= h) of the surface,
   // hence within that plus the covering radius of a covering point. None there: p lies in a hollow of the hull.
   const double reach = h + radius_;
@@ -87,11 +87,11 @@ double SurfaceDepth::depth_inside(const LinkSurface& s, const Eigen::Vector3d& p
         }
   };
   double best = reach * reach;
-  bool found = false;
+  int nearest = -1;
   for_each_point([&](size_t k) {
-    if (double d2 = (s.points[k] - p).squaredNorm(); d2 < best) best = d2, found = true;
+    if (double d2 = (s.points[k] - p).squaredNorm(); d2 < best) best = d2, nearest = int(k);
   });
-  if (!found) return 0;
+  if (nearest < 0) return {0, -1};
   // Inside when p lies behind most of the surface points about as near as the nearest one: a single point's normal
   // is ambiguous on edges, corners and the coincident faces of overlapping parts.
   const double near = std::sqrt(best) + 2 * radius_;
@@ -102,7 +102,8 @@ double SurfaceDepth::depth_inside(const LinkSurface& s, const Eigen::Vector3d& p
     const double side = v.dot(s.normals[k]);
     behind += side < 0, in_front += side > 0;
   });
-  return behind > in_front ? std::min(h, std::sqrt(best)) : 0;
+  if (behind <= in_front) return {0, -1};
+  return {std::min(h, std::sqrt(best)), nearest};
 }
 
 size_t SurfaceDepth::hand_points() const {
@@ -111,11 +112,11 @@ size_t SurfaceDepth::hand_points() const {
   return n;
 }
 
-Penetration SurfaceDepth::measure(const Pose& T_w, const Eigen::VectorXd& q, const std::vector<int>& links,
-                                  double stop_above) const {
+template <class Visit>
+void SurfaceDepth::scan(const Pose& T_w, const Eigen::VectorXd& q, const std::vector<int>& links, double floor,
+                        Visit&& visit) const {
   FkWorkspace ws(hand_);
   forward_kinematics(hand_, T_w, hand_.clamp(q), ws);
-  Penetration out;
   for (size_t li = 0; li < links_.size(); ++li) {
     if (!links.empty() && std::find(links.begin(), links.end(), int(li)) == links.end()) continue;
     const LinkSurface& s = links_[li];
@@ -123,12 +124,12 @@ Penetration SurfaceDepth::measure(const Pose& T_w, const Eigen::VectorXd& q, con
     const Pose& X = ws.link[li];
     if (object_box_.exteriorDistance(X * s.centre) > s.ball) continue;  // the link is clear of the object's box
     // Hand surface inside the object.
-    for (const auto& p : s.points) {
-      const Eigen::Vector3d x = X * p;
+    for (size_t k = 0; k < s.points.size(); ++k) {
+      const Eigen::Vector3d x = X * s.points[k];
       if (!object_box_.contains(x)) continue;
-      if (double d = -sdf_(x); d > out.depth) {
-        out = {d, int(li), false};
-        if (d > stop_above) return out;
+      if (double d = -sdf_(x); d > floor) {
+        floor = visit(Overlap{int(li), false, d, s.points[k], s.normals[k], x});
+        if (floor == std::numeric_limits<double>::infinity()) return;
       }
     }
     // Object surface inside the link's hull (a thin part of the object can lie wholly inside a link).
@@ -139,13 +140,32 @@ Penetration SurfaceDepth::measure(const Pose& T_w, const Eigen::VectorXd& q, con
       if ((p - c).squaredNorm() > r2) continue;
       const Eigen::Vector3d local = X.R.transpose() * (p - X.t);
       const double h = -s.hull.signed_distance(local);
-      if (h <= out.depth) continue;  // the mesh depth is at most the hull's
-      if (double d = depth_inside(s, local, h); d > out.depth) {
-        out = {d, int(li), true};
-        if (d > stop_above) return out;
+      if (h <= floor) continue;  // the mesh depth is at most the hull's
+      if (auto [d, k] = depth_inside(s, local, h); d > floor) {
+        floor = visit(Overlap{int(li), true, d, s.points[size_t(k)], s.normals[size_t(k)], p});
+        if (floor == std::numeric_limits<double>::infinity()) return;
       }
     }
   }
+}
+
+Penetration SurfaceDepth::measure(const Pose& T_w, const Eigen::VectorXd& q, const std::vector<int>& links,
+                                  double stop_above) const {
+  Penetration out;
+  scan(T_w, q, links, 0.0, [&](const Overlap& o) {
+    out = {o.depth, o.link, o.object_side};
+    return o.depth > stop_above ? std::numeric_limits<double>::infinity() : o.depth;
+  });
+  return out;
+}
+
+std::vector<Overlap> SurfaceDepth::overlaps(const Pose& T_w, const Eigen::VectorXd& q, double min_depth) const {
+  if (!(min_depth > 0)) throw InputError("SurfaceDepth::overlaps: min_depth must be > 0");
+  std::vector<Overlap> out;
+  scan(T_w, q, {}, min_depth, [&](const Overlap& o) {
+    out.push_back(o);
+    return min_depth;
+  });
   return out;
 }
 

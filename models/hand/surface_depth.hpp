@@ -10,6 +10,7 @@
 // One measure for the evaluator's validity rule, the training-set filter, the synthesiser and the reports.
 #include <functional>
 #include <limits>
+#include <utility>
 #include <vector>
 
 #include <Eigen/Core>
@@ -30,6 +31,18 @@ struct Penetration {
   bool object_side = false;   // true: an object surface point inside that link's hull was deepest
 };
 
+// One place where the hand and the object overlap (SurfaceDepth::overlaps): a hand surface point inside the object,
+// or an object surface point inside a link, with what a solver needs to push them apart.
+struct Overlap {
+  int link = -1;
+  bool object_side = false;
+  double depth = 0;                                     // m
+  Eigen::Vector3d link_point = Eigen::Vector3d::Zero();   // link frame: the hand point, or the link surface point
+                                                          // nearest the object point (object side)
+  Eigen::Vector3d link_normal = Eigen::Vector3d::Zero();  // link frame: outward normal of the link at link_point
+  Eigen::Vector3d object_point = Eigen::Vector3d::Zero(); // object frame: the object point (object side)
+};
+
 class SurfaceDepth {
  public:
   using Sdf = std::function<double(const Eigen::Vector3d&)>;  // object frame, negative inside
@@ -41,6 +54,9 @@ class SurfaceDepth {
   // rejection test needs no more: the depth returned is then > stop_above but not necessarily the deepest).
   Penetration measure(const Pose& T_w, const Eigen::VectorXd& q, const std::vector<int>& links = {},
                       double stop_above = std::numeric_limits<double>::infinity()) const;
+  // Every covering point deeper than min_depth (> 0), both sides, same rule as measure(): its deepest entry is
+  // measure()'s depth whenever that exceeds min_depth.
+  std::vector<Overlap> overlaps(const Pose& T_w, const Eigen::VectorXd& q, double min_depth) const;
   double radius() const { return radius_; }
   size_t hand_points() const;
   size_t object_points() const { return object_points_.size(); }
@@ -59,8 +75,12 @@ class SurfaceDepth {
   };
   // Bins s.points in a uniform grid over `box` (their bounding box).
   static void bin_points(LinkSurface& s, const Eigen::AlignedBox3d& box);
-  // Depth of link-frame point p inside the link (0 when outside), given its hull depth h > 0.
-  double depth_inside(const LinkSurface& s, const Eigen::Vector3d& p, double h) const;
+  // Depth of link-frame point p inside the link (0 when outside), given its hull depth h > 0, and the covering
+  // point nearest p (index into s.points; -1 when outside).
+  std::pair<double, int> depth_inside(const LinkSurface& s, const Eigen::Vector3d& p, double h) const;
+  // Calls visit(overlap) for every covering point deeper than `floor`; visit returns the next floor (+inf stops).
+  template <class Visit>
+  void scan(const Pose& T_w, const Eigen::VectorXd& q, const std::vector<int>& links, double floor, Visit&& visit) const;
   const HandModel& hand_;
   Sdf sdf_;
   double radius_;

@@ -100,8 +100,26 @@ TEST(SurfaceDepth, MatchesABruteForceOverDenseRandomSamplesWithinTheRadius) {
       }
     }
     deep_cases += brute > 0.003;
+    // overlaps(): every covering point deeper than the floor, the deepest being measure()'s; each hand point is
+    // at its stated depth in the box (closed form) and each object point lies behind its link point's surface.
+    const double floor = 0.0005;
+    auto found = depth.overlaps(T, q, floor);
+    double deepest = 0;
+    for (const Overlap& o : found) {
+      EXPECT_GT(o.depth, floor);
+      deepest = std::max(deepest, o.depth);
+      const Pose& X = ws.link[size_t(o.link)];
+      if (!o.object_side) {
+        EXPECT_NEAR(-box_sdf(half, X * o.link_point), o.depth, 1e-12);
+      } else {
+        EXPECT_LT((X.R * o.link_normal).dot(o.object_point - X * o.link_point), 0) << "behind the surface";
+        EXPECT_GE((o.object_point - X * o.link_point).norm(), o.depth - 1e-12);  // the hull can cap the depth
+      }
+    }
+    EXPECT_EQ(deepest, p.depth > floor ? p.depth : 0.0) << k;
   }
   EXPECT_GE(deep_cases, 3);  // the poses did overlap
+  EXPECT_THROW(depth.overlaps(Pose::identity(), h.model.mid(), 0), InputError);
 }
 
 TEST(SurfaceDepth, AThinObjectInsideALinkIsSeenFromTheObjectSide) {
@@ -127,6 +145,9 @@ TEST(SurfaceDepth, AThinObjectInsideALinkIsSeenFromTheObjectSide) {
   SurfaceDepth thin(h.model, tiny, [&](const Vector3d& p) { return box_sdf(half, p - c); });
   Penetration p = thin.measure(Pose::identity(), q);
   EXPECT_TRUE(p.object_side);
+  auto found = thin.overlaps(Pose::identity(), q, 0.001);
+  ASSERT_FALSE(found.empty());
+  for (const Overlap& o : found) EXPECT_TRUE(o.object_side && o.link == link);
   const double expect = -hull.signed_distance(hull.centre);
   EXPECT_LE(p.depth, expect + half.norm() + 1e-12);
   EXPECT_GE(p.depth, expect - half.norm() - 1e-12);

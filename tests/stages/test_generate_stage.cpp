@@ -70,8 +70,8 @@ TEST(GenerateStage, ASessionMatchesOneOffRunsAndReusesItsLoads) {
   }
 }
 
-// --clear moves each grasp just out of the object: synthesised grasps pushed 15 mm toward the box centre, checked
-// against the analytic box (the refinement itself works on the cached grid SDF).
+// --clear and --refine move each grasp out of the object: synthesised grasps pushed 15 mm toward the box centre,
+// checked against the analytic box (the refinement itself works on the cached grid SDF), on two threads.
 TEST(GenerateStage, ClearMovesGraspsOutOfTheObject) {
   LoadedHand h = load_hand({}, "parametric");
   const object::ObjectModel box = synth::demo_object("box");
@@ -82,10 +82,12 @@ TEST(GenerateStage, ClearMovesGraspsOutOfTheObject) {
     g.T_w.translation() -= 0.015 * g.T_w.translation().normalized();
     EXPECT_GT(sim.penetration(Pose::from(g.T_w), g.q), 0.005) << "pushed in";
   }
-  auto cleared = grasps;
-  refine_grasps(h, box, GenerateOptions::Refinement::clear, cleared, 1);
-  for (size_t i = 0; i < grasps.size(); ++i) {
-    EXPECT_LT(sim.penetration(Pose::from(cleared[i].T_w), cleared[i].q), 0.003) << "grasp " << i;
-    EXPECT_EQ(cleared[i].method, grasps[i].method + "+clear");
+  for (auto r : {GenerateOptions::Refinement::clear, GenerateOptions::Refinement::full}) {
+    auto cleared = grasps;
+    refine_grasps(h, box, r, cleared, 2);
+    for (size_t i = 0; i < grasps.size(); ++i) {
+      EXPECT_LT(sim.penetration(Pose::from(cleared[i].T_w), cleared[i].q), 0.001) << "grasp " << i;
+      EXPECT_EQ(cleared[i].method, grasps[i].method + refinement_suffix(r));
+    }
   }
 }

@@ -12,7 +12,8 @@ using synth::EnergyWorkspace;
 using synth::GraspEnergy;
 
 inline void expect_energy_gradient(const GraspEnergy& E, const Pose& T, const Eigen::VectorXd& q,
-                                   EnergyWorkspace& ws, const Eigen::VectorXd& grad, double h = 1e-7) {
+                                   EnergyWorkspace& ws, const Eigen::VectorXd& grad, double h = 1e-7,
+                                   const std::vector<Overlap>* overlaps = nullptr) {
   const int N = E.dims();
   Eigen::VectorXd fd(N);
   for (int k = 0; k < N; ++k) {
@@ -22,7 +23,7 @@ inline void expect_energy_gradient(const GraspEnergy& E, const Pose& T, const Ei
     Eigen::VectorXd qp = q, qm = q;
     apply_step(d, Tp, qp);
     apply_step(-d, Tm, qm);
-    fd[k] = (E.evaluate(Tp, qp, ws, false) - E.evaluate(Tm, qm, ws, false)) / (2 * h);
+    fd[k] = (E.evaluate(Tp, qp, ws, false, overlaps) - E.evaluate(Tm, qm, ws, false, overlaps)) / (2 * h);
   }
   double scale = std::max(1.0, grad.cwiseAbs().maxCoeff());
   EXPECT_LT((grad - fd).cwiseAbs().maxCoeff(), 2e-3 * scale) << "analytic " << grad.transpose() << "\nfd " << fd.transpose();

@@ -7,6 +7,7 @@
 #include "datasets/hand/hand_registry.hpp"
 #include "datasets/synth/demo_object.hpp"
 #include "datasets/synth/synthesizer.hpp"
+#include "models/hand/surface_depth.hpp"
 #include "tests/synth/energy_check.hpp"
 #include "tests/support/support.hpp"
 
@@ -54,6 +55,33 @@ TEST(SynthEnergy, GradientMatchesFiniteDifferences) {
     }
   }
   EXPECT_GE(checked, 2);
+}
+
+// The overlap rows (what refine's surface rounds add): hand points and object points inside a link, both sides
+// active, against central differences; each adds penetration energy.
+TEST(SynthEnergy, OverlapRowsMatchFiniteDifferences) {
+  auto& f = fx();
+  GraspSynthesizer syn(f.hand.model, f.hand.functional, f.box, fast_options());
+  auto recs = syn.generate(1, 3);
+  ASSERT_FALSE(recs.empty());
+  Pose T = Pose::from(recs[0].T_w);
+  T.t -= 0.006 * T.t.normalized();
+  const Eigen::VectorXd q = recs[0].q;
+  SurfaceDepth depth(f.hand.model, f.box.mesh, [&](const Eigen::Vector3d& p) { return f.box.sdf.sdf(p); });
+  std::vector<Overlap> all = depth.overlaps(T, q, 0.0005), picked;
+  bool sides[2] = {false, false};
+  for (const Overlap& o : all)  // a few of each side
+    if (std::count_if(picked.begin(), picked.end(), [&](auto& p) { return p.object_side == o.object_side; }) < 6)
+      picked.push_back(o), sides[o.object_side] = true;
+  ASSERT_TRUE(sides[0] && sides[1]) << all.size() << " overlaps";
+  const GraspEnergy& E = syn.energy();
+  auto ws = E.workspace();
+  const double e_plain = E.evaluate(T, q, ws, false);
+  const double e = E.evaluate(T, q, ws, true, &picked);
+  EXPECT_GT(e, e_plain);
+  EXPECT_NEAR(0.5 * ws.r.head(ws.rows).squaredNorm(), e, 1e-9 * std::max(1.0, e));
+  Eigen::VectorXd grad = ws.J.topRows(ws.rows).transpose() * ws.r.head(ws.rows);
+  funco::test::expect_energy_gradient(E, T, q, ws, grad, 1e-7, &picked);
 }
 
 TEST(SynthEnergy, ForceClosureTermVanishesForOpposedContacts) {
@@ -165,6 +193,32 @@ TEST(Synth, RefineFromAPerturbedGraspLowersEnergyAndPenetration) {
     bad.q.resize(2);
     syn.refine(bad);
   }, {"q has 2 values"});
+}
+
+// refine()'s surface rounds: from a candidate pushed 6 mm in, a refinement with 3 samples per link leaves the real
+// surfaces overlapping (what the usual 40-150 samples do on thin objects and sharp corners); with the rounds the
+// validity rule's measure reads at most the tolerance plus the grid's error.
+TEST(Synth, RefineSurfaceRoundsClearTheRealSurfaces) {
+  auto& f = fx();
+  auto recs = GraspSynthesizer(f.hand.model, f.hand.functional, f.box, fast_options()).generate(3, 11);
+  ASSERT_GE(recs.size(), 2u);
+  SynthOptions o = fast_options();
+  o.weights.contact = o.weights.force_closure = 0;  // the clearing LM
+  o.min_samples_per_link = o.max_samples_per_link = 3;
+  GraspSynthesizer syn(f.hand.model, f.hand.functional, f.box, o);
+  SurfaceDepth depth(f.hand.model, f.box.mesh, [&](const Eigen::Vector3d& p) { return f.box.sdf.sdf(p); });
+  double coarse_worst = 0;
+  for (auto& rec : recs) {
+    grasps::GraspRecord pushed = rec;
+    pushed.T_w.translation() -= 0.006 * pushed.T_w.translation().normalized();
+    auto coarse = syn.refine(pushed), fine = syn.refine(pushed, 4, 0.0005);
+    const double dc = depth.measure(Pose::from(coarse.T_w), coarse.q).depth;
+    const double df = depth.measure(Pose::from(fine.T_w), fine.q).depth;
+    coarse_worst = std::max(coarse_worst, dc);
+    EXPECT_LT(df, 0.001) << "coarse " << dc;
+    EXPECT_LE(df, dc + 1e-9);
+  }
+  EXPECT_GT(coarse_worst, 0.001) << "the coarse samples alone should leave something: the test would not see a change";
 }
 
 TEST(Synth, BadOptionsAreInputErrors) {
