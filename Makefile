@@ -11,7 +11,7 @@ MODEL_CKPT := models/checkpoints/funco_cpu.ckpt
 comma := ,
 comma_list = $(subst $() ,$(comma),$(strip $(1)))
 
-.PHONY: all deps configure build test demo hands objects vqvae grasps grasps-refilter heldout grasps-stats grasps-robust baseline model-eval train train-union generate targets eval agreement agreement-set report bench clean
+.PHONY: all deps configure build test demo hands objects vqvae grasps grasps-refilter heldout grasps-stats grasps-robust baseline model-eval train train-union train-valid generate targets eval agreement agreement-set report bench clean
 
 all: build
 
@@ -102,7 +102,8 @@ grasps-robust: $(ROBUST_PARTS)
 # grasps (the validation loss), keeping every epoch's weights (DIR/epoch_NNN.ckpt, for `make model-eval CKPT=...`
 # and `funco train --average`), and installs models/checkpoints/funco_cpu.ckpt: the last epoch, or with AVERAGE="6 7 8"
 # the mean weights of those epochs (configs/cpu_long.json: 40 epochs when EPOCHS is not given); rerunning resumes
-# from DIR/last.ckpt. The committed checkpoint is `make train EPOCHS=9 AVERAGE="6 7 8 9"`, then `make train-union`.
+# from DIR/last.ckpt. The committed checkpoint is `make train EPOCHS=9 AVERAGE="6 7 8 9"`, then `make train-union`,
+# then `make train-valid`.
 TRAIN_GRASPS ?= $(GRASP_SET)
 TRAIN_DIR    ?= out/train/cpu
 EPOCHS       ?=
@@ -141,6 +142,17 @@ train-union: $(ROBUST_PARTS)
 	    TRAIN_INIT=$(MODEL_CKPT) EPOCHS=$$epochs AVERAGE="$$(seq -s ' ' $$epochs)" || exit 1; \
 	done
 
+# The committed checkpoint's third step (issue #28, docs/model.md session 22): one fine-tune of the installed weights
+# on the training set re-filtered under the validity rule (simulator 4, make grasps-refilter), at configs/cpu_finetune.json
+# for VALID_EPOCHS epochs, installing the last (or the mean weights of VALID_AVERAGE="5 6 7"). Run it once, right
+# after `make train-union`.
+VALID_DIR     ?= out/train/valid
+VALID_EPOCHS  ?= 3
+VALID_AVERAGE ?=
+train-valid: build
+	$(MAKE) train TRAIN_DIR=$(VALID_DIR) TRAIN_CONFIG=configs/cpu_finetune.json TRAIN_INIT=$(MODEL_CKPT) \
+	  EPOCHS=$(VALID_EPOCHS) AVERAGE="$(VALID_AVERAGE)"
+
 # make generate HAND=leaphand OBJECT=ycb+lemon [N=20]
 HAND   ?= allegro
 OBJECT ?= shape+box
@@ -172,13 +184,15 @@ baseline: build objects
 	$(RUN) report --results $(BASELINE_DIR)/synth_train.eval.json $(BASELINE_DIR)/synth_heldout.eval.json --out $(BASELINE_DIR)/report --title "Synthesiser baseline (before filtering)"
 
 # The checkpoint on every annotated hand x held-out object (issue #7), EVAL_N grasps per pair, simulated and
-# reported next to the synthesiser's held-out row when `make baseline` has run. Rows: funco (the paper's method);
-# EVAL_ROWS="funco funco_clear funco_refine" adds each grasp moved just out of the object (generate --clear) and the
-# synthesiser's whole refinement (--refine), neither the paper's method and both below it under its protocol.
+# reported next to the synthesiser's held-out row when `make baseline` has run. Rows: funco (the paper's method, IK
+# only) and funco_refine (ours: the synthesiser's refinement after the IK, then cleared on the real surfaces,
+# generate --refine); funco_clear (generate --clear) moves each grasp just out of the object.
 EVAL_N   ?= 100
 EVAL_DIR ?= out/model_eval
 CKPT     ?= $(MODEL_CKPT)
-EVAL_ROWS ?= funco
+EVAL_ROWS ?= funco funco_refine
+# EVAL_ENGINES=simbody,mujoco adds the MuJoCo cross-check to every row (docs/simulation.md).
+EVAL_ENGINES ?= simbody
 # Checkpoint selection without the test objects: EVAL_SPLIT=train EVAL_OBJECTS="..." (docs/model.md, session 10).
 EVAL_SPLIT   ?= validate
 EVAL_OBJECTS ?=
@@ -187,7 +201,7 @@ funco_refine_FLAGS := --refine
 model-eval: build objects
 	@mkdir -p $(EVAL_DIR)
 	$(foreach r,$(EVAL_ROWS),$(RUN) generate --hands all --split $(EVAL_SPLIT) $(if $(EVAL_OBJECTS),--objects $(EVAL_OBJECTS),) --n $(EVAL_N) --ckpt $(CKPT) --method funco-cpu $($(r)_FLAGS) --out $(EVAL_DIR)/$(r).csv && \
-	  $(RUN) eval --grasps $(EVAL_DIR)/$(r).csv --out $(EVAL_DIR)/$(r).eval.json && ) true
+	  $(RUN) eval --grasps $(EVAL_DIR)/$(r).csv --engines $(EVAL_ENGINES) --out $(EVAL_DIR)/$(r).eval.json && ) true
 	$(RUN) report --results $(foreach r,$(EVAL_ROWS),$(EVAL_DIR)/$(r).eval.json) $(if $(filter validate,$(EVAL_SPLIT)),$(wildcard $(BASELINE_DIR)/synth_heldout.eval.json),) --out $(EVAL_DIR)/report --renders 6 --title "FunCo (cpu checkpoint) on the $(if $(filter validate,$(EVAL_SPLIT)),held-out,$(EVAL_SPLIT)) objects"
 
 # The engines' agreement (issue #27, docs/simulation.md): the committed benchmark set simulated by Simbody (the
