@@ -44,37 +44,45 @@ void generated_section(const Globals& g, const fs::path& data, const fs::path& d
   } else {
     runs = {{"parametric", "unseen"}};
   }
-  std::vector<grasps::GraspRecord> all;
-  md << "| hand | | object | grasps | encode (ms) | diffusion (ms) | IK (ms) |\n|---|---|---|---|---|---|---|\n";
+  // Two rows, as in `make model-eval`: the paper's method (IK only) and ours (--refine after the IK).
+  const std::pair<GenerateOptions::Refinement, const char*> rows[] = {{GenerateOptions::Refinement::none, "generated"},
+                                                                       {GenerateOptions::Refinement::full, "generated_refine"}};
+  md << "| hand | | object | method | grasps | encode (ms) | diffusion (ms) | IK + refinement (ms) |\n|---|---|---|---|---|---|---|---|\n";
   GenerateSession session(g.cache_dir(), data, ckpt, g.jobs);
-  for (const auto& [hand, kind] : runs) {
-    GenerateOptions o;
-    o.hand = hand, o.object = object, o.n = 8, o.ckpt = ckpt, o.jobs = g.jobs;
-    GenerateResult r = session.run(o);
-    const auto& t = r.timing;
-    const double n = double(r.grasps.size());
-    md << "| " << hand << " | " << kind << " | " << object << " | " << r.grasps.size() << " | " << 1e3 * t.encode / n
-       << " | " << 1e3 * t.diffusion / n << " | " << 1e3 * t.ik / n << " |\n";
-    all.insert(all.end(), r.grasps.begin(), r.grasps.end());
+  std::vector<fs::path> results;
+  std::ostringstream verdicts;
+  for (const auto& [refinement, stem] : rows) {
+    std::vector<grasps::GraspRecord> all;
+    for (const auto& [hand, kind] : runs) {
+      GenerateOptions o;
+      o.hand = hand, o.object = object, o.n = 8, o.ckpt = ckpt, o.jobs = g.jobs, o.refinement = refinement;
+      GenerateResult r = session.run(o);
+      const auto& t = r.timing;
+      const double n = double(r.grasps.size());
+      md << "| " << hand << " | " << kind << " | " << object << " | " << (r.grasps.empty() ? "" : r.grasps[0].method) << " | "
+         << r.grasps.size() << " | " << 1e3 * t.encode / n << " | " << 1e3 * t.diffusion / n << " | " << 1e3 * t.ik / n << " |\n";
+      all.insert(all.end(), r.grasps.begin(), r.grasps.end());
+    }
+    const fs::path grasps_file = dir / (std::string(stem) + ".csv");
+    write_hand_grasps(grasps_file, all, g.optional_data_dir());
+    EvalStageOptions eo;
+    eo.jobs = g.jobs;
+    EvalStageResult ev = run_eval_stage(g.cache_dir(), data, grasps_file, eo);
+    results.push_back(dir / (std::string(stem) + ".eval.json"));
+    write_file_atomic(results.back(), ev.doc.dump(1) + "\n");
+    verdicts << "\n- " << (refinement == GenerateOptions::Refinement::none ? "paper method (IK only)" : "ours (`--refine`)") << ": ";
+    for (auto& [hand, h] : ev.doc["per_hand"].items())
+      verdicts << hand << " " << h["success"].dump() << " (protocol only, not physically valid: "
+               << h["success_protocol_only"].dump() << "; median depth " << h["penetration_mm"]["median"].dump() << " mm); ";
+    js[stem] = {{"grasps", grasps_file.string()}, {"object", object}, {"per_hand", ev.doc["per_hand"]}};
   }
-  const fs::path grasps_file = dir / "generated.csv";
-  write_hand_grasps(grasps_file, all, g.optional_data_dir());
-  EvalStageOptions eo;
-  eo.jobs = g.jobs;
-  EvalStageResult ev = run_eval_stage(g.cache_dir(), data, grasps_file, eo);
-  const fs::path results = dir / "generated.eval.json";
-  write_file_atomic(results, ev.doc.dump(1) + "\n");
   eval::ReportOptions ro;
   ro.title = "FunCo-Grasp demo: generated grasps";
   ro.data_dir = data, ro.cache_root = g.cache_dir();
-  eval::write_report({results}, dir / "report", ro);
-  md << "\nSimulated (D(R,O) protocol; success = held and at most 5 mm inside the object at the grasp pose): ";
-  for (auto& [hand, h] : ev.doc["per_hand"].items())
-    md << hand << " " << h["success"].dump() << " (protocol only, not physically valid: " << h["success_protocol_only"].dump()
-       << "; median depth " << h["penetration_mm"]["median"].dump() << " mm); ";
-  md << "full report: [report/report.md](report/report.md), in 3D: [report/viewer.html](report/viewer.html).\n";
-  js["generated"] = {{"grasps", grasps_file.string()}, {"object", object}, {"per_hand", ev.doc["per_hand"]},
-                     {"report", (dir / "report" / "report.md").string()}};
+  eval::write_report(results, dir / "report", ro);
+  md << "\nSimulated (D(R,O) protocol; success = held and at most 5 mm inside the object at the grasp pose):"
+     << verdicts.str() << "\n\nfull report: [report/report.md](report/report.md), in 3D: [report/viewer.html](report/viewer.html).\n";
+  js["generated"]["report"] = (dir / "report" / "report.md").string();
 }
 
 Registrar demo_cmd("demo", "run the main job on the embedded default and write a small report", [](CLI::App& sub, Globals& g) {
