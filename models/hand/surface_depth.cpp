@@ -139,8 +139,8 @@ void SurfaceDepth::scan(const Pose& T_w, const Eigen::VectorXd& q, const std::ve
     for (const auto& p : object_points_) {
       if ((p - c).squaredNorm() > r2) continue;
       const Eigen::Vector3d local = X.R.transpose() * (p - X.t);
-      const double h = -s.hull.signed_distance(local);
-      if (h <= floor) continue;  // the mesh depth is at most the hull's
+      double h;
+      if (!s.hull.deeper_than(local, floor, h)) continue;  // the mesh depth is at most the hull's
       if (auto [d, k] = depth_inside(s, local, h); d > floor) {
         floor = visit(Overlap{int(li), true, d, s.points[size_t(k)], s.normals[size_t(k)], p});
         if (floor == std::numeric_limits<double>::infinity()) return;

@@ -49,6 +49,16 @@ double ConvexHull::signed_distance(const Eigen::Vector3d& p) const {
   return s;
 }
 
+bool ConvexHull::deeper_than(const Eigen::Vector3d& p, double floor, double& depth) const {
+  double s = -INFINITY;
+  for (size_t f = 0; f < normals.size(); ++f) {
+    s = std::max(s, normals[f].dot(p) - offsets[f]);
+    if (-s <= floor) return false;
+  }
+  depth = -s;
+  return solid();
+}
+
 ConvexHull convex_hull(const std::vector<Eigen::Vector3d>& points) {
   using K = CGAL::Exact_predicates_inexact_constructions_kernel;
   using Mesh = CGAL::Surface_mesh<K::Point_3>;

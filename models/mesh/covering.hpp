@@ -26,6 +26,9 @@ struct ConvexHull {
   double volume = 0;
   bool solid() const { return !normals.empty(); }  // false for fewer than 4 non-coplanar points
   double signed_distance(const Eigen::Vector3d& p) const;
+  // Whether p is more than `floor` inside (then depth = −signed_distance(p)); stops at the first facet that says
+  // no, which is most of them for the points a broad phase lets through.
+  bool deeper_than(const Eigen::Vector3d& p, double floor, double& depth) const;
 };
 
 // The convex hull of the points (CGAL's convex_hull_3). A flat or degenerate set (volume below 1e-12 m^3) gives

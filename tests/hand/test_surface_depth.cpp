@@ -59,6 +59,15 @@ TEST(Covering, HullSignedDistanceIsExactInsideAndFlatSetsAreNotSolid) {
     EXPECT_NEAR(h.signed_distance(p), -inside, 1e-12);
   }
   EXPECT_GT(h.signed_distance(Vector3d(0.05, 0, 0)), 0);
+  for (int k = 0; k < 200; ++k) {  // deeper_than agrees with the signed distance
+    Vector3d p = 1.5 * Vector3d(half.x() * (2 * uniform01(rng) - 1), half.y() * (2 * uniform01(rng) - 1), half.z() * (2 * uniform01(rng) - 1));
+    for (double floor : {0.0, 0.002, 0.005}) {
+      double d = -1;
+      const bool deeper = h.deeper_than(p, floor, d);
+      EXPECT_EQ(deeper, -h.signed_distance(p) > floor);
+      if (deeper) EXPECT_EQ(d, -h.signed_distance(p));
+    }
+  }
   std::vector<Vector3d> flat = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {1, 1, 0}, {0.5, 0.2, 0}};
   EXPECT_FALSE(convex_hull(flat).solid());
   EXPECT_FALSE(convex_hull({{0, 0, 0}, {1, 0, 0}}).solid());
