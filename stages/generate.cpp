@@ -186,11 +186,11 @@ void refine_grasps(const LoadedHand& hand, const object::ObjectModel& object, Ge
   const synth::GraspSynthesizer clear(hand.model, hand.functional, object, clear_options);
   std::optional<synth::GraspSynthesizer> full;
   if (r == GenerateOptions::Refinement::full) full.emplace(hand.model, hand.functional, object, synth::SynthOptions{});
+  // One pass per synthesiser: a thread's LM workspace belongs to one of them (alternating would rebuild it per grasp).
+  if (full) parallel_for(records.size(), jobs, [&](size_t i) { records[i] = full->refine(records[i], kSurfaceRounds); });
   parallel_for(records.size(), jobs, [&](size_t i) {
-    grasps::GraspRecord& rec = records[i];
-    if (full) rec = full->refine(rec, kSurfaceRounds);
-    rec = clear.refine(rec, kSurfaceRounds);
-    rec.method += refinement_suffix(r);
+    records[i] = clear.refine(records[i], kSurfaceRounds);
+    records[i].method += refinement_suffix(r);
   });
 }
 
