@@ -168,34 +168,28 @@ double GraspEnergy::evaluate(const Pose& T_w, const Eigen::VectorXd& q, EnergyWo
       }
     }
   }
-  // Hand samples inside the object.
+  // Hand points inside the object: the samples, and the hand points among the overlaps.
   const double ap = std::sqrt(w_.penetration) / L;
-  for (const auto& s : samples_) {
-    Eigen::Vector3d y = ws.fk.link[size_t(s.link)] * s.p;
+  auto hand_point = [&](int link, const Eigen::Vector3d& y) {
     double v = sdf_.sdf(y);
-    if (v >= 0) continue;
+    if (v >= 0) return;
     if (!jac) {
       push(-ap * v, t.penetration);
-      continue;
+      return;
     }
     v = sdf_.sdf_and_grad(y, g);
     int row = push(-ap * v, t.penetration);
-    point_jacobian(m_, ws.fk, s.link, y, ws.Jp);
+    point_jacobian(m_, ws.fk, link, y, ws.Jp);
     ws.J.row(row).noalias() = (-ap * g.transpose()) * ws.Jp;
-  }
-  // Overlaps the real-surface measure found: hand points as samples, object points against their link's surface.
+  };
+  for (const auto& s : samples_) hand_point(s.link, ws.fk.link[size_t(s.link)] * s.p);
+  // Object points the real-surface measure found inside a link, against that link's surface.
   if (overlaps)
     for (const Overlap& o : *overlaps) {
       const Pose& P = ws.fk.link[size_t(o.link)];
       const Eigen::Vector3d y = P * o.link_point;
       if (!o.object_side) {
-        double v = jac ? sdf_.sdf_and_grad(y, g) : sdf_.sdf(y);
-        if (v >= 0) continue;
-        int row = push(-ap * v, t.penetration);
-        if (jac) {
-          point_jacobian(m_, ws.fk, o.link, y, ws.Jp);
-          ws.J.row(row).noalias() = (-ap * g.transpose()) * ws.Jp;
-        }
+        hand_point(o.link, y);
         continue;
       }
       const Eigen::Vector3d n = P.R * o.link_normal, d = y - o.object_point;

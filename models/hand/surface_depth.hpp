@@ -40,7 +40,8 @@ struct Overlap {
   Eigen::Vector3d link_point = Eigen::Vector3d::Zero();   // link frame: the hand point, or the link surface point
                                                           // nearest the object point (object side)
   Eigen::Vector3d link_normal = Eigen::Vector3d::Zero();  // link frame: outward normal of the link at link_point
-  Eigen::Vector3d object_point = Eigen::Vector3d::Zero(); // object frame: the object point (object side)
+  Eigen::Vector3d object_point = Eigen::Vector3d::Zero(); // object frame: the object point (object side), or
+                                                          // where the hand point is (hand side)
 };
 
 class SurfaceDepth {

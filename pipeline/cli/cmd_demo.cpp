@@ -45,13 +45,17 @@ void generated_section(const Globals& g, const fs::path& data, const fs::path& d
     runs = {{"parametric", "unseen"}};
   }
   // Two rows, as in `make model-eval`: the paper's method (IK only) and ours (--refine after the IK).
-  const std::pair<GenerateOptions::Refinement, const char*> rows[] = {{GenerateOptions::Refinement::none, "generated"},
-                                                                       {GenerateOptions::Refinement::full, "generated_refine"}};
+  struct Row {
+    GenerateOptions::Refinement refinement;
+    const char *stem, *label;
+  };
+  const Row rows[] = {{GenerateOptions::Refinement::none, "generated", "paper method (IK only)"},
+                      {GenerateOptions::Refinement::full, "generated_refine", "ours (`--refine`)"}};
   md << "| hand | | object | method | grasps | encode (ms) | diffusion (ms) | IK + refinement (ms) |\n|---|---|---|---|---|---|---|---|\n";
   GenerateSession session(g.cache_dir(), data, ckpt, g.jobs);
   std::vector<fs::path> results;
   std::ostringstream verdicts;
-  for (const auto& [refinement, stem] : rows) {
+  for (const auto& [refinement, stem, label] : rows) {
     std::vector<grasps::GraspRecord> all;
     for (const auto& [hand, kind] : runs) {
       GenerateOptions o;
@@ -70,7 +74,7 @@ void generated_section(const Globals& g, const fs::path& data, const fs::path& d
     EvalStageResult ev = run_eval_stage(g.cache_dir(), data, grasps_file, eo);
     results.push_back(dir / (std::string(stem) + ".eval.json"));
     write_file_atomic(results.back(), ev.doc.dump(1) + "\n");
-    verdicts << "\n- " << (refinement == GenerateOptions::Refinement::none ? "paper method (IK only)" : "ours (`--refine`)") << ": ";
+    verdicts << "\n- " << label << ": ";
     for (auto& [hand, h] : ev.doc["per_hand"].items())
       verdicts << hand << " " << h["success"].dump() << " (protocol only, not physically valid: "
                << h["success_protocol_only"].dump() << "; median depth " << h["penetration_mm"]["median"].dump() << " mm); ";

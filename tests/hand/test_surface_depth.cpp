@@ -65,7 +65,9 @@ TEST(Covering, HullSignedDistanceIsExactInsideAndFlatSetsAreNotSolid) {
       double d = -1;
       const bool deeper = h.deeper_than(p, floor, d);
       EXPECT_EQ(deeper, -h.signed_distance(p) > floor);
-      if (deeper) EXPECT_EQ(d, -h.signed_distance(p));
+      if (deeper) {
+        EXPECT_EQ(d, -h.signed_distance(p));
+      }
     }
   }
   std::vector<Vector3d> flat = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {1, 1, 0}, {0.5, 0.2, 0}};
