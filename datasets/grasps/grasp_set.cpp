@@ -5,6 +5,7 @@
 #include <cstring>
 #include <unordered_map>
 
+#include "datasets/torch/zip.hpp"
 #include "pipeline/core/io.hpp"
 
 namespace funco::grasps {
@@ -123,14 +124,15 @@ std::string encode_grasp_set(const std::vector<GraspRecord>& records, GraspSetMa
 GraspSet decode_grasp_set(std::string_view bytes, const std::string& where) {
   Header h = parse_header(bytes, where);
   // deflate expands at most 1032:1, so a size field beyond that (it is outside the checksum) is damage, and is
-  // refused before it is allocated.
+  // refused at once. Below that the payload buffer grows only with what the stream yields (inflate_exact), so an
+  // edited size field is never allocated: a stream that ends before it or runs past it is refused.
   if (h.raw_size > uint64_t(h.packed.size()) * 1032 + 1024)
     throw CorruptCache(where + ": implausible payload size (" + std::to_string(h.raw_size) + " bytes from " +
                        std::to_string(h.packed.size()) + " compressed)");
-  std::string raw(size_t(h.raw_size), '\0');
-  uLongf len = uLongf(h.raw_size);
-  int rc = uncompress(reinterpret_cast<Bytef*>(raw.data()), &len, reinterpret_cast<const Bytef*>(h.packed.data()), uLong(h.packed.size()));
-  if (rc != Z_OK || len != h.raw_size) throw CorruptCache(where + ": compressed payload is damaged (zlib code " + std::to_string(rc) + ")");
+  std::string raw;
+  if (zip::Inflated st = zip::inflate_exact(h.packed, h.raw_size, false, raw); st != zip::Inflated::ok)
+    throw CorruptCache(where + ": compressed payload is damaged (" + zip::describe(st) + ", the header claims " +
+                       std::to_string(h.raw_size) + " bytes)");
 
   GraspSet set;
   set.manifest = h.manifest;

@@ -2,9 +2,11 @@
 
 #include <zlib.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <cstring>
 #include <limits>
+#include <stdexcept>
 
 #include "pipeline/core/error.hpp"
 
@@ -48,6 +50,55 @@ template <class T> void put(std::string& out, T v) {
 
 uint32_t crc32(std::string_view data) {
   return uint32_t(::crc32_z(0L, reinterpret_cast<const Bytef*>(data.data()), data.size()));
+}
+
+Inflated inflate_exact(std::string_view in, uint64_t size, bool raw, std::string& out) {
+  out.clear();
+  z_stream zs{};
+  if (inflateInit2(&zs, raw ? -MAX_WBITS : MAX_WBITS) != Z_OK) throw std::runtime_error("zlib inflateInit2 failed");
+  zs.next_in = reinterpret_cast<Bytef*>(const_cast<char*>(in.data()));
+  size_t in_left = in.size(), produced = 0;
+  out.resize(size_t(std::min<uint64_t>(size, std::max<uint64_t>(uint64_t(in.size()) * 4, uint64_t(1) << 16))));
+  Inflated status = Inflated::damaged;
+  for (;;) {
+    if (produced == out.size() && out.size() < size) out.resize(size_t(std::min<uint64_t>(size, uint64_t(out.size()) * 2)));
+    // Once `size` bytes are out, one spare byte tells a stream that ends there from one that goes on.
+    const bool full = produced == out.size();
+    Bytef spare = 0;
+    // zlib counts in uInt: at most 1 GiB per call.
+    const uInt in_chunk = uInt(std::min<size_t>(in_left, size_t(1) << 30));
+    const uInt out_chunk = full ? 1 : uInt(std::min<size_t>(out.size() - produced, size_t(1) << 30));
+    zs.avail_in = in_chunk;
+    zs.next_out = full ? &spare : reinterpret_cast<Bytef*>(out.data()) + produced;
+    zs.avail_out = out_chunk;
+    const int rc = inflate(&zs, Z_NO_FLUSH);
+    const size_t got = out_chunk - zs.avail_out;
+    in_left -= in_chunk - zs.avail_in;
+    if (full && got > 0) {
+      status = Inflated::longer;
+      break;
+    }
+    if (!full) produced += got;
+    if (rc == Z_STREAM_END) {
+      status = produced == size ? Inflated::ok : Inflated::shorter;
+      break;
+    }
+    // Z_BUF_ERROR: no progress possible (the input ran out); anything else but Z_OK: a damaged stream.
+    if (rc != Z_OK || (got == 0 && in_chunk == zs.avail_in)) break;
+  }
+  inflateEnd(&zs);
+  out.resize(produced);
+  return status;
+}
+
+const char* describe(Inflated status) {
+  switch (status) {
+    case Inflated::ok: return "complete";
+    case Inflated::shorter: return "deflate stream shorter than its declared size";
+    case Inflated::longer: return "deflate stream longer than its declared size";
+    case Inflated::damaged: break;
+  }
+  return "deflate stream is damaged or truncated";
 }
 
 Reader::Reader(std::string_view bytes, std::string where) : bytes_(bytes), where_(std::move(where)) {
@@ -165,32 +216,13 @@ std::string Reader::read(const Entry& e) const {
   if (e.method == 0) {
     out.assign(raw);
   } else {
-    // deflate expands at most 1032:1: a larger claim is damage, refused before it is allocated.
+    // deflate expands at most 1032:1: a larger claim is damage, refused at once. Below that, the output grows only
+    // with what the stream yields (inflate_exact), so an inflated claim is not allocated either.
     if (e.size > uint64_t(raw.size()) * 1032 + 1024)
       fail_input(where_, "zip entry '" + e.name + "' claims " + std::to_string(e.size) + " bytes from " +
                              std::to_string(raw.size()) + " compressed (implausible)");
-    out.resize(size_t(e.size));
-    z_stream zs{};
-    if (inflateInit2(&zs, -MAX_WBITS) != Z_OK) throw std::runtime_error("zlib inflateInit2 failed");
-    zs.next_in = reinterpret_cast<Bytef*>(const_cast<char*>(raw.data()));
-    zs.next_out = reinterpret_cast<Bytef*>(out.data());
-    size_t in_left = raw.size(), out_left = out.size();
-    int rc = Z_OK;
-    while (rc == Z_OK) {
-      // zlib counts in uInt: feed at most 1 GiB per call so huge entries work too.
-      uInt in_chunk = uInt(std::min<size_t>(in_left, size_t(1) << 30));
-      uInt out_chunk = uInt(std::min<size_t>(out_left, size_t(1) << 30));
-      zs.avail_in = in_chunk;
-      zs.avail_out = out_chunk;
-      rc = inflate(&zs, Z_NO_FLUSH);
-      in_left -= in_chunk - zs.avail_in;
-      out_left -= out_chunk - zs.avail_out;
-      if (rc == Z_BUF_ERROR || (rc == Z_OK && in_chunk == zs.avail_in && out_chunk == zs.avail_out)) break;
-    }
-    inflateEnd(&zs);
-    if (rc != Z_STREAM_END || out_left != 0)
-      fail_input(where_, "corrupt zip entry '" + e.name + "' (deflate stream " +
-                             (rc == Z_STREAM_END ? "shorter than its declared size" : "is damaged or truncated") + ")");
+    if (Inflated st = inflate_exact(raw, e.size, true, out); st != Inflated::ok)
+      fail_input(where_, "corrupt zip entry '" + e.name + "' (" + describe(st) + ")");
   }
   uint32_t crc = crc32(out);
   if (crc != e.crc32) {

@@ -57,4 +57,11 @@ class Writer {
 
 uint32_t crc32(std::string_view data);
 
+// Inflates `in` (raw deflate when `raw`, else a zlib stream) and checks it yields exactly `size` bytes. The output
+// grows with what the stream really produces (at most twice that), never with the claimed `size`, so a damaged or
+// hostile size field cannot make a reader allocate gigabytes before it finds out.
+enum class Inflated { ok, damaged, shorter, longer };
+Inflated inflate_exact(std::string_view in, uint64_t size, bool raw, std::string& out);
+const char* describe(Inflated status);  // "deflate stream is damaged or truncated", ...
+
 }  // namespace funco::zip

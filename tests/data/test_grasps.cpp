@@ -281,6 +281,33 @@ TEST(GraspSetBinary, RoundTripManifestAndCorruption) {
   EXPECT_FALSE(fs::exists(dir / "n.fgs"));
 }
 
+// The uncompressed-size field edited up to just under deflate's 1032:1 (a 1.4 MB set claiming ~1.4 GB) is not
+// allocated: the payload grows with what the stream yields and the stream's end refuses the claim. It used to be
+// allocated whole (std::bad_alloc under this limit). A claim below the real size is refused as well.
+TEST(GraspSetBinary, EditedSizeFieldIsNotAllocated) {
+  const std::string good = encode_grasp_set(sample_records(8000, 4), {});
+  uint64_t manifest_len = 0, packed = 0;
+  std::memcpy(&manifest_len, good.data() + 12, 8);
+  std::memcpy(&packed, good.data() + 20 + manifest_len + 8, 8);
+  const uint64_t claim = packed * 1000;
+  ASSERT_GT(claim, uint64_t(1) << 30);
+  std::string big = good;
+  std::memcpy(big.data() + 20 + manifest_len, &claim, 8);
+  std::string small = good;
+  const uint64_t less = 1000;
+  std::memcpy(small.data() + 20 + manifest_len, &less, 8);
+  funco::test::AddressSpaceLimit limit(size_t(256) << 20);
+  for (auto& [bytes, what] : {std::pair{&big, "shorter than its declared size"}, std::pair{&small, "longer than its declared size"}}) {
+    try {
+      decode_grasp_set(*bytes, "edited.fgs");
+      ADD_FAILURE() << "an edited size field was decoded";
+    } catch (const CorruptCache& e) {
+      EXPECT_THAT(e.what(), HasSubstr("edited.fgs: compressed payload is damaged"));
+      EXPECT_THAT(e.what(), HasSubstr(what));
+    }
+  }
+}
+
 TEST(CmapDataset, WriteTinyDatasetAndReadBack) {
   fs::path dir = make_temp_dir("cmap");
   auto recs = sample_records(12, 21);

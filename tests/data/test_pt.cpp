@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstring>
 #include <limits>
+#include <random>
 
 #include "datasets/torch/pickle.hpp"
 #include "datasets/torch/pt.hpp"
@@ -121,6 +122,28 @@ TEST(Zip, CorruptionIsInputError) {
     EXPECT_THROW(zip::Reader(bad, "flip.zip").read(name), InputError) << name;
   }
   expect_input_error([] { zip::Reader(std::string(100, 'q'), "junk.bin"); }, {"junk.bin", "not a zip"});
+}
+
+// A deflated entry whose declared size is edited up to just under deflate's 1032:1 (1 MB claiming ~1 GB) is not
+// allocated: the output grows with what the stream yields (it used to be allocated whole: std::bad_alloc under
+// this limit), and the stream's end refuses the claim.
+TEST(Zip, InflatedEntrySizeIsNotAllocated) {
+  std::string noise(size_t(1) << 20, '\0');
+  std::mt19937 rng(5);
+  for (auto& c : noise) c = char(rng());
+  zip::Writer w;
+  w.add("a/data/0", noise, /*deflate=*/true);
+  std::string bytes = w.finish();
+  const size_t cd = bytes.rfind("PK\x01\x02");
+  ASSERT_NE(cd, std::string::npos);
+  uint32_t packed = 0;
+  std::memcpy(&packed, bytes.data() + cd + 20, 4);
+  const uint32_t claim = packed * 1000u;
+  ASSERT_GT(claim, uint32_t(1) << 29);
+  std::memcpy(bytes.data() + cd + 24, &claim, 4);
+  zip::Reader r(bytes, "big.zip");
+  AddressSpaceLimit limit(size_t(256) << 20);
+  expect_input_error([&] { r.read("a/data/0"); }, {"big.zip", "a/data/0", "shorter than its declared size"});
 }
 
 TEST(Pickle, RoundTripEveryKind) {

@@ -26,6 +26,20 @@ void expect_input_error(F&& f, std::initializer_list<std::string> fragments) {
   }
 }
 
+// Limits the address space to what the process maps now plus `headroom` bytes while alive (the old limit comes
+// back on destruction): a reader that allocates a size a file claims then throws std::bad_alloc, one that
+// allocates what the data holds does not. Only for single-threaded sections of a test.
+class AddressSpaceLimit {
+ public:
+  explicit AddressSpaceLimit(size_t headroom);
+  ~AddressSpaceLimit();
+  AddressSpaceLimit(const AddressSpaceLimit&) = delete;
+  AddressSpaceLimit& operator=(const AddressSpaceLimit&) = delete;
+
+ private:
+  unsigned long long old_soft_ = 0;
+};
+
 }  // namespace funco::test
 
 // Skips the current test, naming why, when the real data folder is not available.
