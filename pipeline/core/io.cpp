@@ -5,6 +5,7 @@
 
 #include <cerrno>
 #include <cstdio>
+#include <algorithm>
 #include <cstring>
 #include <fstream>
 #include <sstream>
@@ -118,9 +119,12 @@ std::string load_blob(const fs::path& path, std::string_view kind, uint32_t vers
     throw CorruptCache(path.string() + ": format version " + std::to_string(v) + ", expected " + std::to_string(version));
   uint64_t n = r.get<uint64_t>();
   uint64_t h = r.get<uint64_t>();
-  std::string payload(n, '\0');
-  r.get_raw(payload.data(), n);
-  if (!r.at_end()) throw CorruptCache(path.string() + ": trailing bytes after payload");
+  // The size field is checked against the bytes the file holds before anything is allocated for it.
+  const uint64_t left = bytes.size() - std::min<uint64_t>(bytes.size(), 8 + 8 + k.size() + 4 + 8 + 8);
+  if (n != left)
+    throw CorruptCache(path.string() + ": payload size field says " + std::to_string(n) + " bytes, the file holds " +
+                       std::to_string(left) + (n > left ? " (truncated or damaged)" : " (trailing bytes after payload)"));
+  std::string payload(bytes.substr(bytes.size() - left));
   if (hash64(payload) != h) throw CorruptCache(path.string() + ": checksum mismatch");
   return payload;
 }

@@ -4,6 +4,7 @@
 #include <unistd.h>
 
 #include <csignal>
+#include <cstring>
 
 #include "pipeline/core/cache.hpp"
 #include "pipeline/core/format.hpp"
@@ -32,6 +33,25 @@ TEST(Io, BlobRoundTripAndCorruptionDetected) {
   write_file_atomic(p, bytes);
   EXPECT_THROW(load_blob(p, "test", 3), CorruptCache);
   EXPECT_THROW(load_blob(dir / "missing.bin", "test", 3), CorruptCache);
+}
+
+// A payload-size field claiming a terabyte (or 2^62 bytes) is refused against the file's length before anything
+// is allocated (it used to be allocated: std::bad_alloc / std::length_error instead of CorruptCache).
+TEST(Io, BlobSizeFieldIsCheckedBeforeAllocating) {
+  fs::path p = make_temp_dir("blob_size") / "a.bin";
+  save_blob(p, "test", 3, std::string(100, 'x'));
+  const std::string good = read_file(p);
+  for (uint64_t claim : {uint64_t(1) << 40, uint64_t(1) << 62, uint64_t(99), uint64_t(101)}) {
+    std::string bad = good;
+    std::memcpy(bad.data() + 8 + 8 + 4 + 4, &claim, 8);  // magic, kind "test", version, then the size
+    write_file_atomic(p, bad);
+    try {
+      load_blob(p, "test", 3);
+      ADD_FAILURE() << "size " << claim << " loaded";
+    } catch (const CorruptCache& e) {
+      EXPECT_NE(std::string(e.what()).find(p.string() + ": payload size field says " + std::to_string(claim)), std::string::npos) << e.what();
+    }
+  }
 }
 
 TEST(Io, ReadMissingFileNamesIt) {
