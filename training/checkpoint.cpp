@@ -91,7 +91,11 @@ Checkpoint load_checkpoint(const std::filesystem::path& path) {
   r.get_raw(data.data(), data_bytes);
   if (!r.at_end()) throw CorruptCache(where + ": trailing bytes after the data section");
   for (auto& e : table) {
-    uint64_t nb = uint64_t(numel_of(e.shape)) * sizeof(float);
+    // The element count is multiplied out with overflow checks: a hostile shape must not wrap to a small size.
+    uint64_t nb = sizeof(float);
+    for (int64_t d : e.shape)
+      if (__builtin_mul_overflow(nb, uint64_t(d), &nb) || nb > data_bytes)
+        throw CorruptCache(where + ": tensor '" + e.name + "' of shape " + shape_str(e.shape) + " is larger than the data section");
     if (e.off > data_bytes || nb > data_bytes - e.off)
       throw CorruptCache(where + ": tensor '" + e.name + "' lies outside the data section");
     Tensor t = Tensor::empty(e.shape);

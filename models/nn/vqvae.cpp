@@ -29,6 +29,24 @@ void VqVaeConfig::validate() const {
   if (encoder.mlp.empty()) bad("encoder.mlp must have at least one layer");
   for (int64_t w : encoder.mlp) if (w < 1) bad("encoder.mlp widths must be positive");
   for (int64_t w : decoder) if (w < 1) bad("decoder widths must be positive");
+  // Upper bounds far above any real encoder (the committed one has ~0.3 M parameters), so that a damaged or hostile
+  // checkpoint is refused here instead of allocating terabytes.
+  if (num_points > (1 << 20) || encoder.centres > 65536 || encoder.group > 65536 || points_per_patch > 65536)
+    bad("num_points <= 2^20, centres, group and points_per_patch <= 65536");
+  if (encoder.out < 1 || encoder.out > 65536 || codebook_size > (1 << 20))
+    bad("feature_dim must be in 1..65536, codebook_size <= 2^20");
+  if (encoder.mlp.size() > 64 || decoder.size() > 64) bad("encoder.mlp and decoder have at most 64 layers");
+  for (int64_t w : encoder.mlp) if (w > 65536) bad("encoder.mlp widths must be <= 65536");
+  for (int64_t w : decoder) if (w > 65536) bad("decoder widths must be <= 65536");
+  // A parameter count (weights of each layer chain plus the codebook) must stay below 2e9.
+  auto chain = [](int64_t in, const std::vector<int64_t>& widths, int64_t out) {
+    double n = 0, prev = double(in);
+    for (int64_t w : widths) n += prev * double(w), prev = double(w);
+    return n + prev * double(out);
+  };
+  const double params = chain(3, encoder.mlp, encoder.out) + chain(encoder.out + 3, decoder, 3 * points_per_patch) +
+                        double(codebook_size) * double(code_dim());
+  if (params > 2e9) bad("more than 2e9 parameters (widths, codebook_size or points_per_patch too large)");
 }
 
 std::string VqVaeConfig::to_json() const {

@@ -2,6 +2,7 @@
 // (round trip, resume, damaged files) and an end-to-end learning test.
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 
@@ -212,6 +213,18 @@ TEST(NnCheckpoint, DamagedOrMismatchedFilesAreClearErrors) {
   ver[8] = 9;
   expect_error(ver, "version");
   EXPECT_THROW(load_checkpoint(tmpdir() / "missing.ckpt"), funco::InputError);
+  // A tensor shape whose element count wraps around 2^64 (2^62 x 4 floats) under a recomputed checksum: refused,
+  // not read as an empty tensor of that shape (whose use would run far past its buffer).
+  {
+    std::string body = bytes.substr(0, bytes.size() - 8);
+    const size_t at = body.find("mlp.0.weight");
+    ASSERT_NE(at, std::string::npos);
+    const int64_t dims[2] = {int64_t(1) << 62, 4};
+    std::memcpy(body.data() + at + 12 + 4, dims, sizeof dims);  // name, u32 rank, then the dims
+    const uint64_t h = funco::hash64(body.data(), body.size());
+    body.append(reinterpret_cast<const char*>(&h), 8);
+    expect_error(body, "larger than the data section");
+  }
   // A model of another size: the error names the file and the parameter.
   Rng r2(7);
   TinyNet bigger(r2, 16);

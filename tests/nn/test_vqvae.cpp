@@ -10,6 +10,7 @@
 #include <numeric>
 
 #include <gmock/gmock.h>
+#include <nlohmann/json.hpp>
 
 #include "models/nn/vqvae.hpp"
 #include "pipeline/core/error.hpp"
@@ -258,6 +259,33 @@ TEST(VqVae, ShapesCodesAndConditioning) {
   bad = cfg;
   bad.num_points = 4;
   EXPECT_THROW(VqVae{bad}, std::invalid_argument);
+}
+
+// Sizes a damaged or hostile checkpoint's embedded VQ-VAE config could claim are refused by the config, before the
+// model allocates (a codebook of 10^12 rows, a 10^9-wide layer, 10^6 points per patch used to be allocated).
+TEST(VqVae, HugeConfigsAreRefusedBeforeAllocating) {
+  const nlohmann::json good = nlohmann::json::parse(VqVaeConfig().to_json());
+  EXPECT_NO_THROW(VqVaeConfig::from_json(good.dump(), "ckpt"));
+  for (auto [key, value] : std::vector<std::pair<std::string, nlohmann::json>>{
+           {"codebook_size", int64_t(1) << 40},
+           {"feature_dim", int64_t(1) << 32},
+           {"encoder_mlp", {64, int64_t(1) << 30, 256}},
+           {"decoder", {256, int64_t(1) << 30}},
+           {"decoder", std::vector<int64_t>(1000, 64)},
+           {"decoder", {65536, 65536, 65536}},
+           {"points_per_patch", int64_t(1) << 40},
+           {"num_points", int64_t(1) << 40},
+           {"centres", int64_t(1) << 20},
+           {"feature_dim", 0}}) {
+    nlohmann::json j = good;
+    j[key] = value;
+    try {
+      VqVaeConfig::from_json(j.dump(), "ckpt meta");
+      ADD_FAILURE() << key << " = " << value.dump().substr(0, 40) << " accepted";
+    } catch (const funco::InputError& e) {
+      EXPECT_THAT(e.what(), ::testing::HasSubstr("ckpt meta: bad VQ-VAE config")) << key;
+    }
+  }
 }
 
 TEST(VqVae, StraightThroughGradientsReachEncoderAndCodebook) {
