@@ -79,6 +79,22 @@ funco_cli_test(generate_n_huge 2 "--n" generate --hand parametric --n 2000000000
 funco_cli_test(synth_n_huge 2 "--n" synth --hand parametric --object box --n 3000000000 --out x.csv)
 funco_cli_test(synth_seed_negative 2 "--seed" synth --hand parametric --object box --seed -1 --out x.csv)
 funco_cli_test(eval_perturb_huge 2 "--perturb-wrist" eval --grasps x.csv --perturb-wrist 1e100)
+funco_cli_test(eval_perturb_over_1m 2 "--perturb-wrist" eval --grasps x.csv --perturb-wrist 1.5)
+# The global --jobs after a sub-command (fallthrough) keeps its range; the sub-commands' own numeric options too.
+funco_cli_test(eval_jobs_negative 2 "--jobs" eval --grasps x.csv --jobs -1)
+funco_cli_test(grasps_jobs_huge 2 "--jobs" grasps --filter x.csv -j 100000000)
+funco_cli_test(generate_seed_negative 2 "--seed" generate --hand parametric --seed -1 --out x.csv)
+funco_cli_test(generate_noise_huge 2 "--noise-scale" generate --hand parametric --noise-scale 1e30 --out x.csv)
+funco_cli_test(train_steps_negative 2 "--steps-per-epoch" train --steps-per-epoch -5 --grasps x.csv)
+funco_cli_test(vqvae_epochs_huge 2 "--epochs" vqvae --epochs 1000000000)
+funco_cli_test(vqvae_lr_huge 2 "--lr" vqvae --lr 1e30)
+funco_cli_test(report_renders_negative 2 "--renders" report --results x.json --out x --renders -1)
+funco_cli_test(synth_renders_negative 2 "--renders" synth --hand parametric --object box --renders -3 --out x.csv)
+funco_cli_test(targets_per_hand_negative 2 "--per-hand" targets --grasps x.csv --per-hand -1)
+funco_cli_test(pt_max_items_huge 2 "--max-items" pt x.pt --max-items 99999999999)
+funco_cli_test(cloud_voxel_negative 2 "--voxel" cloud --depth d.png --intrinsics k.json --out x.xyz --voxel -1)
+funco_cli_test(cloud_voxel_tiny 2 "--voxel: .* below 1e-5" cloud --depth d.png --intrinsics k.json --out x.xyz --voxel 1e-300)
+funco_cli_test(cloud_depth_range 2 "--min-depth .* must be below --max-depth" cloud --depth d.png --intrinsics k.json --out x.xyz --min-depth 3 --max-depth 1)
 # A grasp exported as binary glTF (the container is checked by tests/hand/test_grasp_gltf.cpp).
 add_test(NAME cli.export_glb COMMAND bash -c
   "set -e; d=${CMAKE_BINARY_DIR}/test_tmp/cli_export; rm -rf $d; mkdir -p $d; f=$<TARGET_FILE:funco>;\

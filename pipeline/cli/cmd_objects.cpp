@@ -93,12 +93,17 @@ Registrar reg_cloud("cloud", "depth PNG + mask PNG + intrinsics JSON -> centred 
   sub.add_option("--mask", o.mask, "8-bit mask PNG (non-zero = object); optional");
   sub.add_option("--intrinsics", o.intrinsics, "intrinsics JSON (docs/objects.md)")->required();
   sub.add_option("--out", o.out, "output .xyz file")->required();
-  sub.add_option("--voxel", o.cloud.voxel, "down-sampling voxel (m), 0 = off");
-  sub.add_option("--outlier-radius", o.cloud.outlier_radius, "outlier radius (m), 0 = 3 x voxel");
-  sub.add_option("--min-neighbors", o.cloud.min_neighbors, "neighbours needed within the radius");
-  sub.add_option("--min-depth", o.cloud.min_depth, "nearest valid depth (m)");
-  sub.add_option("--max-depth", o.cloud.max_depth, "farthest valid depth (m)");
+  sub.add_option("--voxel", o.cloud.voxel, "down-sampling voxel (m), 0 = off")->check(CLI::Range(0.0, 1.0));
+  sub.add_option("--outlier-radius", o.cloud.outlier_radius, "outlier radius (m), 0 = 3 x voxel")->check(CLI::Range(0.0, 1.0));
+  sub.add_option("--min-neighbors", o.cloud.min_neighbors, "neighbours needed within the radius")->check(CLI::Range(0, 1000));
+  sub.add_option("--min-depth", o.cloud.min_depth, "nearest valid depth (m)")->check(CLI::Range(0.0, 100.0));
+  sub.add_option("--max-depth", o.cloud.max_depth, "farthest valid depth (m)")->check(CLI::Range(0.0, 100.0));
   sub.callback([&g] {
+    // Cells of a micrometre would not fit the grid's integer coordinates; 0 stays "off".
+    for (auto [flag, v] : {std::pair{"--voxel", o.cloud.voxel}, std::pair{"--outlier-radius", o.cloud.outlier_radius}})
+      if (v > 0 && v < 1e-5) throw InputError(strprintf("%s: %g m is below 1e-5 m (0 turns it off)", flag, v));
+    if (o.cloud.min_depth >= o.cloud.max_depth)
+      throw InputError(strprintf("--min-depth %g must be below --max-depth %g", o.cloud.min_depth, o.cloud.max_depth));
     auto cloud = object::cloud_from_files(o.depth, o.mask, o.intrinsics, o.cloud);
     if (cloud.points.empty()) throw InputError(o.depth + ": no valid object pixels (check mask and depth range)");
     object::save_xyz(o.out, cloud);

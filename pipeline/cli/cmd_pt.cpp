@@ -25,7 +25,8 @@ Registrar reg("pt", "print the structure of a PyTorch .pt file (keys, types, ten
                 static size_t max_items = 8;
                 static std::string export_to;
                 sub.add_option("--file,file", file, ".pt file to inspect")->required();
-                sub.add_option("--max-items", max_items, "entries shown per container (default 8)");
+                sub.add_option("--max-items", max_items, "entries shown per container (default 8)")
+                    ->check(CLI::Range(size_t(0), size_t(1) << 20));
                 sub.add_option("--export", export_to,
                                "treat the file as D(R,O) cmap_dataset.pt and write its grasps to this .csv/.jsonl/.fgs");
                 sub.callback([&g] {

@@ -16,7 +16,7 @@ Registrar report_cmd("report", "write an evaluation report (report.md, report.ht
       ->required();
   sub.add_option("--out", out, "output folder")->required();
   sub.add_option("--title", title, "report title");
-  sub.add_option("--renders", renders, "sample grasps to render, successes and failures alternating (0 = none)");
+  sub.add_option("--renders", renders, "sample grasps to render, successes and failures alternating (0 = none)")->check(CLI::Range(0, 1000));
   sub.callback([&g] {
     eval::ReportOptions opt;
     opt.title = title;

@@ -83,7 +83,7 @@ Registrar reg("synth", "synthesise candidate grasps for a hand x object (--filte
   sub.add_option("--out", out, "grasp file to write (.csv, .jsonl, .fgs; docs/formats.md)");
   sub.add_option("--set", sets, "override an option, NAME=VALUE (SynthOptions field or energy weight name)");
   sub.add_option("--render", render_dir, "write PNGs of the first --renders written grasps into this folder");
-  sub.add_option("--renders", renders, "grasps to render with --render");
+  sub.add_option("--renders", renders, "grasps to render with --render")->check(CLI::Range(0, 1000));
   sub.add_flag("--filter", filter, "simulate in filter mode and write only the survivors");
   sub.callback([&g] {
     if (n < 1) throw InputError("synth: --n must be >= 1");

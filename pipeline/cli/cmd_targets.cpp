@@ -25,7 +25,7 @@ Registrar targets_cmd("targets", "grasp file -> cached part-pose targets per han
   sub.add_option("--realise", realise,
                  "also write each target round-tripped through x0 and the generator's IK (method targets+ik) to this "
                  "grasp file: `funco eval` on it is the ceiling of a perfect denoiser");
-  sub.add_option("--per-hand", per_hand, "with --realise: at most this many grasps per hand, evenly strided (0 = all)");
+  sub.add_option("--per-hand", per_hand, "with --realise: at most this many grasps per hand, evenly strided (0 = all)")->check(CLI::Range(0, 1000000));
   sub.add_option("--seed", seed, "with --realise: seed of the reference configuration drawn per grasp")->check(CLI::NonNegativeNumber);
   sub.callback([&g] {
     std::filesystem::path data = g.optional_data_dir();

@@ -13,10 +13,10 @@ namespace {
 Registrar vqvae_cmd("vqvae", "pre-train the object VQ-VAE on the train objects (DESIGN §10)", [](CLI::App& sub, Globals& g) {
   static VqStageOptions opt;
   static bool force = false, install = false;
-  sub.add_option("--epochs", opt.epochs, "training epochs (each: every train object x --copies)")->check(CLI::PositiveNumber);
-  sub.add_option("--copies", opt.copies, "random 512-point clouds per object per epoch")->check(CLI::PositiveNumber);
+  sub.add_option("--epochs", opt.epochs, "training epochs (each: every train object x --copies)")->check(CLI::Range(int64_t(1), int64_t(100000)));
+  sub.add_option("--copies", opt.copies, "random 512-point clouds per object per epoch")->check(CLI::Range(int64_t(1), int64_t(10000)));
   sub.add_option("--seed", opt.seed, "training seed")->check(CLI::NonNegativeNumber);
-  sub.add_option("--lr", opt.train.lr, "Adam learning rate")->check(CLI::PositiveNumber);
+  sub.add_option("--lr", opt.train.lr, "Adam learning rate")->check(CLI::Range(1e-12f, 10.0f));
   sub.add_flag("--force", force, "retrain even when the cache is fresh");
   sub.add_flag("--install", install, "copy the checkpoint and report to models/checkpoints/");
   sub.callback([&g] {
