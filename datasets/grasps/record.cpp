@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "pipeline/core/error.hpp"
+#include "pipeline/core/format.hpp"
 
 namespace funco::grasps {
 
@@ -59,6 +60,9 @@ void validate(const GraspRecord& r, const std::string& where) {
   if (r.T_w.translation().norm() > kMaxWristDistance)
     fail_input(where, "wrist " + std::to_string(r.T_w.translation().norm()) + " m from the object's origin (more than " +
                           std::to_string(int(kMaxWristDistance)) + " m: not a grasp)");
+  for (Eigen::Index d = 0; d < r.q.size(); ++d)
+    if (std::fabs(r.q(d)) > kMaxJointValue)
+      fail_input(where, strprintf("joint %ld = %g (beyond +-%g: not a joint value)", long(d), r.q(d), kMaxJointValue));
   const Eigen::Matrix3d R = r.T_w.linear();
   double err = (R.transpose() * R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff();
   if (err > 1e-6 || R.determinant() < 0) fail_input(where, "wrist rotation is not a proper rotation (orthonormality error " + std::to_string(err) + ")");

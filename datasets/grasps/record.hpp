@@ -51,5 +51,8 @@ void require_hand_layout(const std::vector<GraspRecord>& records, const std::str
 void validate(const GraspRecord& r, const std::string& where);
 // Farther than this from the object's origin a wrist pose is not a grasp (object frames are centred on the object).
 constexpr double kMaxWristDistance = 10.0;  // m
+// No joint of a hand turns or slides this far (rad or m): a larger value is damage, refused by every reader. Joints
+// far outside their own limits are refused where the hand is known (simulate_records).
+constexpr double kMaxJointValue = 100.0;
 
 }  // namespace funco::grasps

@@ -10,6 +10,7 @@
 #include "datasets/grasps/cmap.hpp"
 #include "datasets/grasps/grasp_set.hpp"
 #include "pipeline/core/error.hpp"
+#include "pipeline/core/format.hpp"
 #include "pipeline/core/io.hpp"
 
 namespace fs = std::filesystem;
@@ -83,6 +84,23 @@ double parse_double(std::string_view s, const std::string& where) {
     fail_input(where, "number out of range: '" + std::string(s) + "'");
   if (!std::isfinite(v)) fail_input(where, "NaN/Inf value '" + std::string(s) + "'");
   return v;
+}
+
+// Physically absurd magnitudes are refused where they are read, so the message names the column (and value): a wrist
+// coordinate beyond kMaxWristDistance, a joint (or a D(R,O) Euler angle) beyond kMaxJointValue.
+void check_wrist_coordinate(double v, const std::string& where) {
+  if (std::fabs(v) > kMaxWristDistance)
+    fail_input(where, strprintf("wrist coordinate %g m (more than %g m from the object's origin: not a grasp)", v, kMaxWristDistance));
+}
+void check_joint_value(double v, const std::string& where) {
+  if (std::fabs(v) > kMaxJointValue) fail_input(where, strprintf("%g is beyond +-%g (not a joint value or angle)", v, kMaxJointValue));
+}
+// dro_q = [tx, ty, tz, roll, pitch, yaw, joints...]; `at(i)` names value i.
+template <class Where> void check_dro_q(const Eigen::VectorXd& v, Where at) {
+  for (Eigen::Index i = 0; i < v.size(); ++i) {
+    if (i < 3) check_wrist_coordinate(v(i), at(i));
+    else check_joint_value(v(i), at(i));
+  }
 }
 
 Eigen::VectorXd parse_list(std::string_view s, const std::string& where) {
@@ -161,16 +179,21 @@ std::vector<GraspRecord> parse_csv(std::string_view text, const std::string& whe
     if (dro) {
       Eigen::VectorXd v = parse_list(cell("dro_q"), cw("dro_q"));
       if (v.size() < 6) fail_input(cw("dro_q"), "needs at least 6 values (t, euler), got " + std::to_string(v.size()));
+      check_dro_q(v, [&](Eigen::Index i) { return cw("dro_q") + " (value " + std::to_string(i) + ")"; });
       set_from_dro_q(r, v);
     } else {
       Eigen::Vector3d t;
       Eigen::Vector4d qu;
       const char* tn[] = {"tx", "ty", "tz"};
       const char* qn[] = {"qw", "qx", "qy", "qz"};
-      for (int i = 0; i < 3; ++i) t(i) = parse_double(cell(tn[i]), cw(tn[i]));
+      for (int i = 0; i < 3; ++i) {
+        t(i) = parse_double(cell(tn[i]), cw(tn[i]));
+        check_wrist_coordinate(t(i), cw(tn[i]));
+      }
       for (int i = 0; i < 4; ++i) qu(i) = parse_double(cell(qn[i]), cw(qn[i]));
       r.T_w = pose_from(t, qu, cw("qw") + ".." + "qz");
       r.q = parse_list(cell("q"), cw("q"));
+      for (Eigen::Index i = 0; i < r.q.size(); ++i) check_joint_value(r.q(i), cw("q") + " (value " + std::to_string(i) + ")");
     }
     if (at.count("method")) r.method = trim(cell("method"));
     if (at.count("seed") && !trim(cell("seed")).empty()) {
@@ -267,12 +290,15 @@ std::vector<GraspRecord> parse_jsonl(std::string_view text, const std::string& w
     if (dro) {
       Eigen::VectorXd v = nums("dro_q", -1);
       if (v.size() < 6) fail_input(kw("dro_q"), "needs at least 6 values (t, euler), got " + std::to_string(v.size()));
+      check_dro_q(v, [&](Eigen::Index i) { return kw("dro_q") + "[" + std::to_string(i) + "]"; });
       set_from_dro_q(r, v);
     } else {
       Eigen::Vector3d t = nums("t", 3);
+      for (int i = 0; i < 3; ++i) check_wrist_coordinate(t(i), kw("t") + "[" + std::to_string(i) + "]");
       Eigen::Vector4d qu = nums("quat_wxyz", 4);
       r.T_w = pose_from(t, qu, kw("quat_wxyz"));
       r.q = nums("q", -1);
+      for (Eigen::Index i = 0; i < r.q.size(); ++i) check_joint_value(r.q(i), kw("q") + "[" + std::to_string(i) + "]");
     }
     if (j.contains("method")) r.method = str("method");
     if (j.contains("seed")) {

@@ -191,7 +191,15 @@ TEST(GraspText, CsvValidationNamesFileLineColumn) {
   expect_input_error([&] { parse_csv(h + "allegro,ycb+mug,1e999,0,0,1,0,0,0,0.1\n", "g.csv"); }, {"g.csv:2:3", "out of range: '1e999'"});
   expect_input_error([&] { parse_csv(h + "allegro,ycb+mug,0,0,0,1,0,0,0,-1e999\n", "g.csv"); }, {"g.csv:2:10", "out of range"});
   EXPECT_EQ(parse_csv(h + "allegro,ycb+mug,1e-999,0,0,1,0,0,0,0.1\n", "g.csv")[0].T_w.translation().x(), 0.0);
-  expect_input_error([&] { parse_csv(h + "allegro,ycb+mug,1e308,0,0,1,0,0,0,0.1\n", "g.csv"); }, {"g.csv:2", "not a grasp"});
+  expect_input_error([&] { parse_csv(h + "allegro,ycb+mug,1e308,0,0,1,0,0,0,0.1\n", "g.csv"); }, {"g.csv:2:3: column 'tx'", "not a grasp"});
+  // Physically absurd values name their column: a wrist coordinate beyond 10 m, a joint or Euler angle beyond 100.
+  expect_input_error([&] { parse_csv(h + "allegro,ycb+mug,0,-11,0,1,0,0,0,0.1\n", "g.csv"); }, {"g.csv:2:4: column 'ty'", "-11 m", "not a grasp"});
+  expect_input_error([&] { parse_csv(h + "allegro,ycb+mug,0,0,0,1,0,0,0,0.1 1e308\n", "g.csv"); },
+                     {"g.csv:2:10: column 'q' (value 1)", "1e+308", "not a joint value"});
+  expect_input_error([&] { parse_csv("hand,object,dro_q\nallegro,ycb+mug,0 0 0 0 1e300 0 0.1\n", "g.csv"); },
+                     {"g.csv:2:3: column 'dro_q' (value 4)", "not a joint value"});
+  expect_input_error([&] { parse_csv("hand,object,dro_q\nallegro,ycb+mug,0 0 50 0 0 0 0.1\n", "g.csv"); },
+                     {"g.csv:2:3: column 'dro_q' (value 2)", "not a grasp"});
   expect_input_error([&] { parse_csv(h + "allegro,ycb+mug,0,0,0,1.1,0,0,0,0.1\n", "g.csv"); }, {"g.csv:2:6", "norm 1.1"});
   // Within 1e-3 of unit norm: normalised, not rejected.
   auto r = parse_csv(h + "allegro,ycb+mug,0,0,0,0.7074,0.7074,0,0,0.1\n", "g.csv");
@@ -221,6 +229,12 @@ TEST(GraspText, JsonlValidationNamesFileLineKey) {
                      {"g.jsonl:1:t", "expected 3 numbers, got 2"});
   expect_input_error([&] { parse_jsonl(R"({"hand":"a","object":"b","t":[0,0,1e999],"quat_wxyz":[1,0,0,0],"q":[]})", "g.jsonl"); },
                      {"g.jsonl:1", "number overflow"});
+  expect_input_error([&] { parse_jsonl(R"({"hand":"a","object":"b","t":[0,0,1e308],"quat_wxyz":[1,0,0,0],"q":[]})", "g.jsonl"); },
+                     {"g.jsonl:1:t[2]", "not a grasp"});
+  expect_input_error([&] { parse_jsonl(R"({"hand":"a","object":"b","t":[0,0,0],"quat_wxyz":[1,0,0,0],"q":[0,-1e200]})", "g.jsonl"); },
+                     {"g.jsonl:1:q[1]", "not a joint value"});
+  expect_input_error([&] { parse_jsonl(R"({"hand":"a","object":"b","dro_q":[0,0,0,1e9,0,0]})", "g.jsonl"); },
+                     {"g.jsonl:1:dro_q[3]", "not a joint value"});
   expect_input_error([&] { parse_jsonl(R"({"hand":"a","object":"b","t":[0,0,0],"quat_wxyz":[2,0,0,0],"q":[]})", "g.jsonl"); },
                      {"g.jsonl:1:quat_wxyz", "norm 2"});
   expect_input_error([&] { parse_jsonl(R"({"hand":"a","object":"b","dro_q":[0,0,0,0,0,0],"q":[]})", "g.jsonl"); }, {"mixes the two layouts"});
@@ -278,6 +292,9 @@ TEST(GraspSetBinary, RoundTripManifestAndCorruption) {
   auto badrec = recs;
   badrec[3].q(0) = std::nan("");
   expect_input_error([&] { write_grasp_set(dir / "n.fgs", badrec, {}); }, {"n.fgs: record 3", "NaN"});
+  badrec = recs;
+  badrec[5].q(2) = 1e300;  // the binary formats have no columns: the record and joint are named
+  expect_input_error([&] { write_grasp_set(dir / "n.fgs", badrec, {}); }, {"n.fgs: record 5", "joint 2 = 1e+300", "not a joint value"});
   EXPECT_FALSE(fs::exists(dir / "n.fgs"));
 }
 
