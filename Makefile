@@ -81,7 +81,7 @@ grasps-stats: build
 	$(RUN) grasps --stats --file $(GRASP_SET)
 
 # The robust training set: the grasps of GRASP_SET that also hold with the wrist moved ROBUST_WRIST in ROBUST_TRIALS
-# random directions (docs/model.md, session 11: 45 % of them; they hold at 83 % under a fresh 2 mm move, the whole
+# random directions (docs/log.md, session 11: 45 % of them; they hold at 83 % under a fresh 2 mm move, the whole
 # set at 67 %). One committed file per seen hand, because the simulation takes about 3 h on two cores: the target
 # makes only the hands whose file is missing (delete ROBUST_DIR after changing GRASP_SET), each resuming from its
 # committed HAND.partial.fgs when a run was stopped, then merges them into ROBUST_SET for
@@ -122,7 +122,7 @@ train: build
 	$(FUNCO) train $(if $(AVERAGE),--average $(AVERAGE_CKPTS),--out $(TRAIN_DIR)) --export $(MODEL_CKPT)
 	cp $(TRAIN_DIR)/loss.csv $(MODEL_CKPT:.ckpt=.loss.csv)
 
-# The committed checkpoint's second step (docs/model.md, sessions 14-19): one fine-tune of the installed weights per
+# The committed checkpoint's second step (docs/log.md, sessions 14-19): one fine-tune of the installed weights per
 # entry of UNION_CONFIGS on the full set with its robust grasps a second time (UNION_GRASPS, 21,831 grasps), each in
 # UNION_DIR/roundN, installing the mean weights of its epochs before the next round starts from them. An entry is a
 # config file, with :EPOCHS when the round is not 3 epochs: two rounds at configs/cpu_polish.json's constant 2e-4, one
@@ -142,7 +142,7 @@ train-union: $(ROBUST_PARTS)
 	    TRAIN_INIT=$(MODEL_CKPT) EPOCHS=$$epochs AVERAGE="$$(seq -s ' ' $$epochs)" || exit 1; \
 	done
 
-# The committed checkpoint's third step (issue #28, docs/model.md session 22): one fine-tune of the installed weights
+# The committed checkpoint's third step (issue #28, docs/log.md, session 22): one fine-tune of the installed weights
 # on the training set re-filtered under the validity rule (simulator 4, make grasps-refilter), at configs/cpu_finetune.json
 # for VALID_EPOCHS epochs, installing the last (or the mean weights of VALID_AVERAGE="5 6 7"). Run it once, right
 # after `make train-union`.
@@ -193,7 +193,7 @@ CKPT     ?= $(MODEL_CKPT)
 EVAL_ROWS ?= funco funco_refine
 # EVAL_ENGINES=simbody,mujoco adds the MuJoCo cross-check to every row (docs/simulation.md).
 EVAL_ENGINES ?= simbody
-# Checkpoint selection without the test objects: EVAL_SPLIT=train EVAL_OBJECTS="..." (docs/model.md, session 10).
+# Checkpoint selection without the test objects: EVAL_SPLIT=train EVAL_OBJECTS="..." (docs/log.md, session 10).
 EVAL_SPLIT   ?= validate
 EVAL_OBJECTS ?=
 funco_clear_FLAGS  := --clear

@@ -1,6 +1,6 @@
 #pragma once
 // Robustness probes: the same grasps with the wrist moved a fixed distance in a random direction. Simulating them
-// measures how marginal a grasp set is (docs/model.md, session 10: the training grasps hold at 91 % as they are and at
+// measures how marginal a grasp set is (docs/log.md, session 10: the training grasps hold at 91 % as they are and at
 // 68 % moved 2 mm).
 #include <cstdint>
 #include <vector>

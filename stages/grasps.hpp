@@ -71,7 +71,7 @@ std::vector<grasps::GraspRecord> synthesize_candidates(const std::filesystem::pa
 
 // A robustness margin for the filter: a grasp is kept only when it also holds with its wrist moved `wrist_m` in
 // `trials` random directions (trial t: eval::perturb_wrists(records, wrist_m, t), directions drawn per input index).
-// Many single-pass survivors are marginal (docs/model.md, session 10: 91 % hold again, 68 % with the wrist 2 mm off).
+// Many single-pass survivors are marginal (docs/log.md, session 10: 91 % hold again, 68 % with the wrist 2 mm off).
 struct RobustMargin {
   double wrist_m = 0;  // 0: the plain filter
   int trials = 2;
