@@ -77,6 +77,9 @@ fs::path default_model_checkpoint() { return fs::path(FUNCO_SOURCE_DIR) / "model
 
 static void check_options(const GenerateOptions& opt) {
   if (opt.n < 1) fail_input("--n", "must be at least 1");
+  if (opt.best_of < 1) fail_input("--best-of", "must be at least 1");
+  if (opt.best_of > 1 && opt.refinement == GenerateOptions::Refinement::none)
+    fail_input("--best-of", "ranks refined grasps: give --refine or --clear too");
   if (opt.object.empty() == opt.cloud.empty()) fail_input("--object/--cloud", "give exactly one of them");
 }
 
@@ -143,6 +146,25 @@ GenerateSession::GenerateSession(const fs::path& cache_root, const fs::path& dat
 
 GenerateSession::~GenerateSession() = default;
 
+// Best of K: candidate i + k n (k < K) competes for slot i; the lowest energy wins.
+static void keep_best(const LoadedHand& hand, const object::ObjectModel& object, const GenerateOptions& opt,
+                      GenerateResult& r, int jobs) {
+  const std::vector<double> energy = grasp_energies(hand, object, r.grasps, jobs);
+  const size_t n = size_t(opt.n);
+  GenerateResult best;
+  for (size_t i = 0; i < n; ++i) {
+    size_t pick = i;
+    for (size_t c = i + n; c < r.grasps.size(); c += n)
+      if (energy[c] < energy[pick]) pick = c;
+    best.grasps.push_back(std::move(r.grasps[pick]));
+    best.grasps.back().score = energy[pick];
+    best.grasps.back().method += "+best" + std::to_string(opt.best_of);
+    best.ik_rms.push_back(r.ik_rms[pick]);
+  }
+  r.grasps = std::move(best.grasps);
+  r.ik_rms = std::move(best.ik_rms);
+}
+
 GenerateResult GenerateSession::run(const GenerateOptions& opt) {
   check_options(opt);
   Impl::Hand& hand = impl_->hand(opt.hand);
@@ -152,7 +174,7 @@ GenerateResult GenerateSession::run(const GenerateOptions& opt) {
   if (const int64_t T = impl_->ck.model->config().T; opt.sampling.steps != -1 && (opt.sampling.steps < 1 || opt.sampling.steps > T))
     fail_input("--ddim-steps", "must be 1 to the checkpoint's T = " + std::to_string(T) + ", not " + std::to_string(opt.sampling.steps));
   hand.gen->set_sampling(opt.sampling);
-  model::Generated g = hand.gen->generate(obj.cloud, obj.scale, name, opt.n, opt.seed);
+  model::Generated g = hand.gen->generate(obj.cloud, obj.scale, name, opt.n * opt.best_of, opt.seed);
   GenerateResult r;
   r.grasps = std::move(g.records);
   r.ik_rms = std::move(g.ik_rms);
@@ -163,6 +185,7 @@ GenerateResult GenerateSession::run(const GenerateOptions& opt) {
     if (!obj.model) fail_input(refinement_suffix(opt.refinement).replace(0, 1, "--"), "needs --object (the object's SDF), not --cloud");
     auto t0 = std::chrono::steady_clock::now();
     refine_grasps(hand.loaded, *obj.model, opt.refinement, r.grasps, impl_->jobs);
+    if (opt.best_of > 1) keep_best(hand.loaded, *obj.model, opt, r, impl_->jobs);
     r.timing.ik += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   }
   if (!opt.out.empty()) write_hand_grasps(opt.out, r.grasps, impl_->data_dir);
@@ -175,6 +198,21 @@ std::string refinement_suffix(GenerateOptions::Refinement r) {
     case GenerateOptions::Refinement::full: return "+refine";
     default: return "";
   }
+}
+
+std::string method_suffix(const GenerateOptions& opt) {
+  return refinement_suffix(opt.refinement) + (opt.best_of > 1 ? "+best" + std::to_string(opt.best_of) : "");
+}
+
+std::vector<double> grasp_energies(const LoadedHand& hand, const object::ObjectModel& object,
+                                   const std::vector<grasps::GraspRecord>& records, int jobs) {
+  const synth::GraspSynthesizer synth(hand.model, hand.functional, object, synth::SynthOptions{});
+  std::vector<double> energy(records.size());
+  parallel_for(records.size(), jobs, [&](size_t i) {
+    auto ws = synth.energy().workspace();
+    energy[i] = synth.energy().evaluate(Pose::from(records[i].T_w), records[i].q, ws, false);
+  });
+  return energy;
 }
 
 void refine_grasps(const LoadedHand& hand, const object::ObjectModel& object, GenerateOptions::Refinement r,

@@ -33,6 +33,11 @@ struct GenerateOptions {
   // well), then the clearing ("+refine"). Each LM is repeated with the overlaps the real-surface measure still finds
   // (kSurfaceRounds; GraspSynthesizer::refine), so the grasps are clear on the evaluator's measure.
   enum class Refinement { none, clear, full } refinement = Refinement::none;
+  // Best of K (needs a refinement; not the paper's method): n·K grasps are generated and refined, and grasp i keeps
+  // the one of candidates i, i + n, …, i + (K−1)n with the lowest synthesiser energy (contact, force closure,
+  // penetration, self, limits: GraspEnergy with the default weights), which is its `score`; method += "+bestK".
+  // The simulator is not consulted. Timings count all K candidates.
+  int best_of = 1;
 };
 
 // Real-surface rounds of each refinement LM: on 180 generated grasps, 4 rounds took --clear's median depth at the
@@ -41,6 +46,12 @@ constexpr int kSurfaceRounds = 4;
 
 // "" / "+clear" / "+refine": what a refinement appends to the records' method.
 std::string refinement_suffix(GenerateOptions::Refinement r);
+// What the options append to the records' method: the refinement's suffix, then "+bestK" for best_of = K > 1.
+std::string method_suffix(const GenerateOptions& opt);
+
+// The synthesiser's energy (GraspEnergy, default weights) of each record on the object; `jobs` threads.
+std::vector<double> grasp_energies(const LoadedHand& hand, const object::ObjectModel& object,
+                                   const std::vector<grasps::GraspRecord>& records, int jobs);
 
 // Applies the refinement to each record (its method gets the suffix); `jobs` threads.
 void refine_grasps(const LoadedHand& hand, const object::ObjectModel& object, GenerateOptions::Refinement r,

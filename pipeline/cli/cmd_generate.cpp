@@ -49,7 +49,7 @@ void generate_sweep(const Globals& g, GenerateOptions o, std::vector<std::string
       o.seed = hash64(hand + "|" + object + "|" + std::to_string(seed));  // a pair's seed: the base seed and the pair only
       GenerateResult r = session.run(o);
       for (auto& rec : r.grasps) {
-        if (!method.empty()) rec.method = method + refinement_suffix(o.refinement);
+        if (!method.empty()) rec.method = method + method_suffix(o);
         all.push_back(std::move(rec));
       }
       t.encode += r.timing.encode, t.diffusion += r.timing.diffusion, t.ik += r.timing.ik;
@@ -90,6 +90,10 @@ Registrar gen_cmd("generate", "generate grasps: --hand H --object O|--cloud FILE
                         "move each grasp just out of the object: the synthesiser's LM on penetration, self and limits only "
                         "(not the paper's method; method += \"+clear\")")
       ->excludes(refine);
+  sub.add_option("--best-of", o.best_of,
+                 "with --refine/--clear: generate K candidates per grasp and keep the one of lowest synthesiser energy "
+                 "(not the paper's method; the simulator is not used; method += \"+bestK\")")
+      ->check(CLI::Range(1, 64));
   sub.callback([&g] {
     o.cloud = cloud, o.ckpt = ckpt.empty() ? default_model_checkpoint() : std::filesystem::path(ckpt), o.out = out, o.jobs = g.jobs;
     if (!hands.empty()) return generate_sweep(g, o, hands, objects, split, method, out);

@@ -91,3 +91,37 @@ TEST(GenerateStage, ClearMovesGraspsOutOfTheObject) {
     }
   }
 }
+
+// --best-of K: slot i keeps the lowest-energy of candidates i, i + n, …, which are exactly the grasps of one
+// n·K run with the same seed; the winner's energy is its score.
+TEST(GenerateStage, BestOfKeepsTheLowestEnergyCandidateOfEachSlot) {
+  fs::path dir = make_temp_dir("generate_best_of");
+  model::FuncoModel net(model::tiny_config());
+  nn::VqVae vq(nn::VqVaeConfig{});
+  model::save_funco_checkpoint(dir / "tiny.ckpt", net, vq);
+  GenerateOptions all;
+  all.hand = "parametric", all.object = "shape+box", all.n = 6, all.seed = 3, all.ckpt = dir / "tiny.ckpt", all.jobs = 2;
+  all.refinement = GenerateOptions::Refinement::full;
+  GenerateOptions best = all;
+  best.n = 2, best.best_of = 3;
+  GenerateSession session(dir / "cache", {}, dir / "tiny.ckpt", 2);
+  const GenerateResult candidates = session.run(all), kept = session.run(best);
+  const std::vector<double> energy =
+      grasp_energies(load_hand({}, "parametric"), synth::demo_object("box"), candidates.grasps, 2);
+  ASSERT_EQ(kept.grasps.size(), 2u);
+  ASSERT_EQ(kept.ik_rms.size(), 2u);
+  for (size_t i = 0; i < 2; ++i) {
+    size_t pick = i;
+    for (size_t c = i; c < 6; c += 2)
+      if (energy[c] < energy[pick]) pick = c;
+    EXPECT_TRUE(kept.grasps[i].T_w.isApprox(candidates.grasps[pick].T_w, 0)) << "slot " << i;
+    EXPECT_EQ(kept.grasps[i].q, candidates.grasps[pick].q);
+    ASSERT_TRUE(kept.grasps[i].score.has_value());
+    EXPECT_DOUBLE_EQ(*kept.grasps[i].score, energy[pick]);
+    EXPECT_EQ(kept.grasps[i].method, candidates.grasps[pick].method + "+best3");
+  }
+  EXPECT_EQ(method_suffix(best), "+refine+best3");
+  GenerateOptions unrefined = best;
+  unrefined.refinement = GenerateOptions::Refinement::none;
+  EXPECT_THROW(session.run(unrefined), InputError);  // nothing to rank by without a refinement
+}
