@@ -33,6 +33,9 @@ find_package(OpenMP REQUIRED)
 find_package(Threads REQUIRED)
 # MuJoCo (C API, Debian 12: libmujoco-dev 2.2.2), the second engine of the grasp evaluation (eval/mujoco_sim.*).
 # Found by path, which works whether or not the package ships a CMake config.
+# MPI (Open MPI on Debian: libopenmpi-dev) for data-parallel training under mpirun (pipeline/dist, docs/scaling.md).
+# Optional: without it funco builds as before and refuses to run with more than one rank.
+find_package(MPI COMPONENTS C QUIET)
 find_path(MUJOCO_INCLUDE_DIR mujoco/mujoco.h REQUIRED)
 find_library(MUJOCO_LIBRARY NAMES mujoco REQUIRED)
 
@@ -59,6 +62,14 @@ endfunction()
 funco_area(funco_core   DIRS pipeline/core
            LINKS nlohmann_json::nlohmann_json Eigen3::Eigen Threads::Threads)
 target_compile_definitions(funco_core PUBLIC FUNCO_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+# The only code that includes mpi.h: rank, size, allreduce, broadcast (identity without mpirun).
+if(MPI_C_FOUND)
+  funco_area(funco_dist DIRS pipeline/dist LINKS funco_core MPI::MPI_C)
+  target_compile_definitions(funco_dist PRIVATE FUNCO_HAVE_MPI=1)
+else()
+  message(STATUS "MPI not found: funco runs in one process only (install libopenmpi-dev for mpirun)")
+  funco_area(funco_dist DIRS pipeline/dist LINKS funco_core)
+endif()
 funco_area(funco_nn     DIRS models/nn training
            LINKS funco_core OpenMP::OpenMP_CXX)
 funco_area(funco_data   DIRS datasets/torch datasets/grasps
@@ -89,7 +100,7 @@ funco_area(funco_synth  DIRS datasets/synth
 funco_area(funco_model  DIRS models/funco
            LINKS funco_nn funco_hand funco_object funco_data)
 funco_area(funco_stages DIRS stages
-           LINKS funco_hand funco_object funco_nn funco_eval funco_data funco_synth funco_model)
+           LINKS funco_dist funco_hand funco_object funco_nn funco_eval funco_data funco_synth funco_model)
 
 file(GLOB cli_srcs CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/pipeline/cli/*.cpp)
 add_executable(funco ${cli_srcs})
