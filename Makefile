@@ -112,13 +112,18 @@ EPOCHS       ?=
 # TRAIN_INIT=models/checkpoints/funco_cpu.ckpt warm-starts a new TRAIN_DIR from the committed weights
 # (TRAIN_CONFIG=configs/cpu_finetune.json: the lower learning rate used for that).
 TRAIN_INIT   ?=
+# MPI=N trains on N processes (mpirun -np N; docs/scaling.md: shards of the same global batch, the same result as
+# one process to float rounding); MPIRUN_FLAGS adds mpirun's own options, e.g. --hostfile hosts --oversubscribe.
+MPI          ?=
+MPIRUN_FLAGS ?=
+MPIRUN       := $(if $(MPI),mpirun $(MPIRUN_FLAGS) -np $(MPI),)
 TRAIN_CONFIG ?= configs/cpu_long.json
 AVERAGE      ?=
 AVERAGE_CKPTS = $(call comma_list,$(foreach e,$(AVERAGE),$(TRAIN_DIR)/epoch_$(shell printf %03d $(e)).ckpt))
 train: build
 	@mkdir -p $(TRAIN_DIR)
 	$(RUN) grasps --merge $(TRAIN_GRASPS),$(HELDOUT_SET) --out $(TRAIN_DIR)/grasps.fgs
-	$(RUN) --jobs 1 train --config $(TRAIN_CONFIG) --grasps $(TRAIN_DIR)/grasps.fgs --out $(TRAIN_DIR) --keep-epochs $(if $(EPOCHS),--epochs $(EPOCHS),) $(if $(TRAIN_INIT),--init $(TRAIN_INIT),)
+	$(MPIRUN) $(RUN) --jobs 1 train --config $(TRAIN_CONFIG) --grasps $(TRAIN_DIR)/grasps.fgs --out $(TRAIN_DIR) --keep-epochs $(if $(EPOCHS),--epochs $(EPOCHS),) $(if $(TRAIN_INIT),--init $(TRAIN_INIT),)
 	$(FUNCO) train $(if $(AVERAGE),--average $(AVERAGE_CKPTS),--out $(TRAIN_DIR)) --export $(MODEL_CKPT)
 	cp $(TRAIN_DIR)/loss.csv $(MODEL_CKPT:.ckpt=.loss.csv)
 

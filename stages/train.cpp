@@ -7,8 +7,11 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <map>
 #include <memory>
+#include <optional>
+#include <set>
 #include <sstream>
 
 #include <opencv2/imgproc.hpp>
@@ -23,7 +26,9 @@
 #include "pipeline/core/error.hpp"
 #include "pipeline/core/io.hpp"
 #include "pipeline/core/lock.hpp"
+#include "pipeline/core/parallel.hpp"
 #include "pipeline/core/progress.hpp"
+#include "pipeline/dist/distributed.hpp"
 #include "stages/hands.hpp"
 #include "stages/targets.hpp"
 
@@ -151,7 +156,62 @@ cv::Mat loss_plot(const std::vector<EpochLog>& h) {
   return img;
 }
 
+// Rank 0's copy of a tensor on every rank (contiguous tensors: parameters, optimiser moments, averages).
+void broadcast_tensor(Tensor& t) {
+  if (!t.is_contiguous()) t = t.contiguous();
+  dist::broadcast(t.data(), size_t(t.numel()) * sizeof(float));
+}
+
+uint64_t weights_hash(const nn::NamedParams& params) {
+  uint64_t h = 0;
+  for (auto& [n, p] : params) {
+    const Tensor v = p.value().contiguous();
+    h = hash64(v.data(), size_t(v.numel()) * sizeof(float), h);
+  }
+  return h;
+}
+
 }  // namespace
+
+StepLoss train_step(model::FuncoModel& net, const model::Schedule& sched, const std::vector<const model::HandInput*>& hands,
+                    const std::vector<const model::ObjectInput*>& objects, const std::vector<LossRow>& rows, const Tensor& eps,
+                    int64_t group, nn::Adam& adam, float clip, nn::WeightEma* ema, int shard, int shards) {
+  StepLoss out;
+  adam.zero_grad();
+  if (shards <= 1) {  // the whole batch here: the one-process step, unchanged
+    model::LossTerms L = model::diffusion_loss(net, sched, hands, objects, rows, eps);
+    L.total.backward();
+    if (clip > 0) nn::clip_grad_norm(net.parameters(), clip);
+    adam.step();
+    if (ema) ema->update();
+    out.total = L.total.item(), out.wrist_t = L.wrist_t.item(), out.wrist_r = L.wrist_r.item();
+    out.other_t = L.other_t.item(), out.other_r = L.other_r.item();
+    if (L.penetration.defined()) out.penetration = L.penetration.item();
+    if (L.contact.defined()) out.contact = L.contact.item();
+    return out;
+  }
+  if (group < 1 || int64_t(rows.size()) % group != 0) throw std::invalid_argument("train_step: rows are not whole grasps");
+  const auto [g0, g1] = dist::shard(int64_t(rows.size()) / group, shard, shards);
+  std::vector<float> terms(7, 0.f);
+  if (g1 > g0) {  // a rank beyond the batch's grasps adds zeros
+    const model::LossScale whole = model::loss_scale(hands, rows);
+    std::vector<LossRow> mine(rows.begin() + g0 * group, rows.begin() + g1 * group);
+    model::LossTerms L =
+        model::diffusion_loss(net, sched, hands, objects, mine, eps.slice(0, g0 * group, g1 * group).contiguous(), &whole);
+    L.total.backward();
+    terms = {L.total.item(),   L.wrist_t.item(), L.wrist_r.item(), L.other_t.item(), L.other_r.item(),
+             L.penetration.defined() ? L.penetration.item() : 0.f, L.contact.defined() ? L.contact.item() : 0.f};
+  }
+  std::vector<float> buf = nn::pack_gradients(adam.params(), terms);
+  dist::allreduce_sum(buf.data(), buf.size());  // the one reduction of the step
+  terms = nn::unpack_gradients(adam.params(), buf, terms.size());
+  if (clip > 0) nn::clip_grad_norm(net.parameters(), clip);
+  adam.step();
+  if (ema) ema->update();
+  out.total = terms[0], out.wrist_t = terms[1], out.wrist_r = terms[2], out.other_t = terms[3], out.other_r = terms[4];
+  out.penetration = terms[5], out.contact = terms[6];
+  return out;
+}
 
 TrainResult run_train_stage(const fs::path& cache_root, const fs::path& data_dir, const TrainOptions& opt) {
   FuncoConfig cfg = FuncoConfig::resolve(opt.config);
@@ -164,9 +224,14 @@ TrainResult run_train_stage(const fs::path& cache_root, const fs::path& data_dir
     fail_input("--config " + opt.config, e.what());
   }
   if (opt.out.empty()) fail_input("--out", "a run directory is required");
-  const DirLock lock(opt.out);  // a second run on the same --out is refused while this one runs
+  const int rank = dist::rank(), ranks = dist::size();
+  std::optional<DirLock> lock;  // a second run on the same --out is refused while this one runs
+  if (rank == 0) lock.emplace(opt.out);
   const fs::path ckpt = opt.out / "last.ckpt";
-  nn::set_num_threads(opt.jobs);
+  // Threads per process: under mpirun the machine's cores are shared by its ranks (ranks x jobs <= cores).
+  const int jobs = opt.jobs > 0 || ranks == 1 ? opt.jobs : std::max(1, default_jobs() / std::max(1, dist::local_size()));
+  nn::set_num_threads(jobs);
+  if (rank > 0) dist::barrier();  // rank 0 reads the inputs and fills the caches first; the others then read them
 
   // ---- frozen object encoder
   std::unique_ptr<nn::VqVae> vq;
@@ -223,7 +288,7 @@ TrainResult run_train_stage(const fs::path& cache_root, const fs::path& data_dir
     for (auto& on : s.objects) load(on);  // a cached target set never asked for the scales
   std::vector<std::string> names;
   for (auto& s : d.sets) names.push_back(s.hand);
-  for (auto& r : run_hands_stage(cache_root, data_dir, names, {}, opt.jobs)) d.tensors.push_back(std::move(r.tensors));
+  for (auto& r : run_hands_stage(cache_root, data_dir, names, {}, jobs)) d.tensors.push_back(std::move(r.tensors));
   for (auto& t : d.tensors) d.hands.push_back(model::make_hand_input(t, cfg));
   d.object_inputs.resize(d.objects.size());
   for (auto& [name, i] : object_index) {
@@ -234,6 +299,7 @@ TrainResult run_train_stage(const fs::path& cache_root, const fs::path& data_dir
   std::map<std::string, std::string> split;
   if (!data_dir.empty())
     for (auto& e : object::read_split(data_dir)) split[e.name] = e.split;
+  for (auto& name : opt.val_objects) split[name] = "validate";
   d.train_by_hand.resize(d.sets.size());
   for (size_t h = 0; h < d.sets.size(); ++h)
     for (size_t g = 0; g < d.sets[h].targets.size(); ++g) {
@@ -248,6 +314,7 @@ TrainResult run_train_stage(const fs::path& cache_root, const fs::path& data_dir
   if (hands_with_data.empty()) fail_input(opt.grasps.string(), "no grasps on training objects");
   for (auto& h : d.hands) d.hand_ptrs.push_back(&h);
   for (auto& o : d.object_inputs) d.object_ptrs.push_back(&o);
+  if (rank == 0) dist::barrier();
 
   // ---- model + optimiser (+ resume)
   model::FuncoModel* net;
@@ -288,6 +355,36 @@ TrainResult run_train_stage(const fs::path& cache_root, const fs::path& data_dir
   const model::Schedule sched(cfg);
   const int64_t K = d.hands[0].references;
   const int64_t steps = opt.steps_per_epoch > 0 ? opt.steps_per_epoch : (n_train + cfg.batch - 1) / cfg.batch;
+  if (ranks > 1) {
+    // Every rank must train on the same data from the same state: rank 0's inputs are checked, its state copied.
+    struct Fingerprint {
+      char grasps_hash[24] = {};
+      int64_t train = 0, val = 0, parameters = 0, start_epoch = 0, steps = 0, objects = 0, hands = 0;
+    } mine, root;
+    std::snprintf(mine.grasps_hash, sizeof mine.grasps_hash, "%s", grasps_hash.c_str());
+    mine.train = n_train, mine.val = int64_t(d.val.size()), mine.parameters = res.parameters, mine.start_epoch = res.start_epoch;
+    mine.steps = steps, mine.objects = int64_t(d.objects.size()), mine.hands = int64_t(d.hands.size());
+    root = mine;
+    dist::broadcast(&root, sizeof root);
+    if (std::memcmp(&root, &mine, sizeof root) != 0)
+      fail_input(opt.grasps.string(), "rank " + std::to_string(rank) + " sees other inputs than rank 0 (grasp file " +
+                                          mine.grasps_hash + " vs " + root.grasps_hash + ", " + std::to_string(mine.train) +
+                                          " vs " + std::to_string(root.train) + " train grasps, resumed at epoch " +
+                                          std::to_string(mine.start_epoch) + " vs " + std::to_string(root.start_epoch) +
+                                          "); give every machine the same files and --out");
+    for (auto [n, p] : adam.params()) broadcast_tensor(p.mutable_value());
+    auto state = adam.state();
+    for (auto& [n, t] : state) broadcast_tensor(t);
+    adam.load_state(state, "rank 0's optimiser state");
+    if (ema) {
+      std::vector<Tensor> shadows;
+      for (auto& t : ema->shadows()) shadows.push_back(t.clone());
+      for (auto& t : shadows) broadcast_tensor(t);
+      int64_t t = ema->steps();
+      dist::broadcast(&t, sizeof t);
+      ema->load(std::move(shadows), t, "rank 0's weight average");
+    }
+  }
 
   // Fixed validation rows: evenly strided held-out grasps × timesteps, fixed references and noise.
   std::vector<LossRow> val_rows;
@@ -302,17 +399,24 @@ TrainResult run_train_stage(const fs::path& cache_root, const fs::path& data_dir
   nn::Rng val_noise_rng(778);
   Tensor val_eps = Tensor::randn({int64_t(val_rows.size()), kSlots, 6}, val_noise_rng);
 
+  // Chunks of 64 rows; under mpirun each rank takes its contiguous part of the chunks, and the per-chunk values
+  // (zero where another rank's) are summed over the ranks and then in chunk order: the one-process number exactly.
   auto validation_loss = [&] {
     if (val_rows.empty()) return double(NAN);
     nn::NoGradGuard ng;
-    double tot = 0;
-    const int64_t chunk = 64;
-    for (int64_t a = 0; a < int64_t(val_rows.size()); a += chunk) {
-      int64_t b = std::min<int64_t>(a + chunk, int64_t(val_rows.size()));
+    const int64_t chunk = 64, chunks = (int64_t(val_rows.size()) + chunk - 1) / chunk;
+    std::vector<double> part_loss(size_t(chunks), 0.0);
+    const auto [c0, c1] = dist::shard(chunks, rank, ranks);
+    for (int64_t c = c0; c < c1; ++c) {
+      const int64_t a = c * chunk, b = std::min<int64_t>(a + chunk, int64_t(val_rows.size()));
       std::vector<LossRow> part(val_rows.begin() + a, val_rows.begin() + b);
-      tot += model::diffusion_loss(*net, sched, d.hand_ptrs, d.object_ptrs, part, val_eps.slice(0, a, b).contiguous()).total.item() *
-             double(b - a);
+      part_loss[size_t(c)] =
+          model::diffusion_loss(*net, sched, d.hand_ptrs, d.object_ptrs, part, val_eps.slice(0, a, b).contiguous()).total.item() *
+          double(b - a);
     }
+    dist::allreduce_sum(part_loss.data(), part_loss.size());
+    double tot = 0;
+    for (double v : part_loss) tot += v;
     return tot / double(val_rows.size());
   };
 
@@ -324,7 +428,8 @@ TrainResult run_train_stage(const fs::path& cache_root, const fs::path& data_dir
     log.epoch = epoch + 1;
     log.lr = adam.lr();
     auto t0 = std::chrono::steady_clock::now();
-    Progress bar("train epoch " + std::to_string(epoch + 1) + "/" + std::to_string(cfg.epochs), size_t(steps));
+    std::optional<Progress> bar;  // rank 0 reports for all
+    if (rank == 0) bar.emplace("train epoch " + std::to_string(epoch + 1) + "/" + std::to_string(cfg.epochs), size_t(steps));
     for (int64_t s = 0; s < steps; ++s) {
       std::vector<LossRow> rows;
       for (int64_t g = 0; g < cfg.batch; ++g) {
@@ -334,19 +439,25 @@ TrainResult run_train_stage(const fs::path& cache_root, const fs::path& data_dir
           rows.push_back(make_row(d, it, rng.randint(cfg.T), int(rng.randint(d.hands[size_t(h)].references))));
       }
       Tensor eps = Tensor::randn({int64_t(rows.size()), kSlots, 6}, rng);
-      adam.zero_grad();
-      model::LossTerms L = model::diffusion_loss(*net, sched, d.hand_ptrs, d.object_ptrs, rows, eps);
-      L.total.backward();
-      if (cfg.clip > 0) nn::clip_grad_norm(net->parameters(), cfg.clip);
-      adam.step();
-      if (ema) ema->update();
-      log.loss += L.total.item(), log.wrist_t += L.wrist_t.item(), log.wrist_r += L.wrist_r.item();
-      log.other_t += L.other_t.item(), log.other_r += L.other_r.item();
-      if (L.penetration.defined()) log.penetration += L.penetration.item();
-      if (L.contact.defined()) log.contact += L.contact.item();
-      bar.tick();
+      // Every rank draws the whole global batch (the same stream), then trains on its shard of it.
+      const StepLoss L = train_step(*net, sched, d.hand_ptrs, d.object_ptrs, rows, eps, cfg.timesteps_per_grasp, adam,
+                                    cfg.clip, ema.get(), rank, ranks);
+      log.loss += L.total, log.wrist_t += L.wrist_t, log.wrist_r += L.wrist_r;
+      log.other_t += L.other_t, log.other_r += L.other_r;
+      log.penetration += L.penetration;
+      log.contact += L.contact;
+      if (bar) bar->tick();
     }
-    bar.finish();
+    if (bar) bar->finish();
+    if (ranks > 1) {  // the same reduced gradients and the same arithmetic keep the ranks' weights identical: checked
+      uint64_t h = weights_hash(adam.params()), root = h;
+      dist::broadcast(&root, sizeof root);
+      double differ = h != root ? 1.0 : 0.0;
+      dist::allreduce_sum(&differ, 1);
+      if (differ > 0)
+        throw std::runtime_error("train: the weights of " + std::to_string(int(differ)) + " rank(s) differ from rank 0's after epoch " +
+                                 std::to_string(epoch + 1));
+    }
     for (double* v : {&log.loss, &log.wrist_t, &log.wrist_r, &log.other_t, &log.other_r, &log.penetration, &log.contact})
       *v /= double(steps);
     log.val_loss = validation_loss();
@@ -358,6 +469,7 @@ TrainResult run_train_stage(const fs::path& cache_root, const fs::path& data_dir
     log.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     log.rows_per_second = double(steps * cfg.batch * cfg.timesteps_per_grasp) / log.seconds;
     res.history.push_back(log);
+    if (rank > 0) continue;  // rank 0 alone writes the run directory and reports
     nlohmann::json hist = nlohmann::json::array();
     for (auto& e : res.history) hist.push_back(e.to_json());
     nlohmann::json meta = {{"epoch", epoch + 1}, {"history", hist}, {"grasps", opt.grasps.string()},

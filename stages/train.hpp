@@ -12,6 +12,8 @@
 
 #include "datasets/grasps/record.hpp"
 #include "models/funco/config.hpp"
+#include "models/funco/diffusion.hpp"
+#include "training/optim.hpp"
 
 namespace funco {
 
@@ -30,7 +32,8 @@ struct TrainOptions {
   int64_t max_val_rows = 320;       // validation rows (grasp × timestep), fixed noise
   int64_t steps_per_epoch = 0;      // 0: ceil(train grasps / batch)
   bool keep_epochs = false;         // also write DIR/epoch_NNN.ckpt (weights only; with `ema` also epoch_NNN.ema.ckpt) after each epoch
-  int jobs = 0;
+  std::vector<std::string> val_objects;  // grasps on these objects validate too (besides the split's held-out objects)
+  int jobs = 0;  // engine threads per process; 0: all cores, divided by the ranks on this machine under mpirun
 };
 
 struct EpochLog {
@@ -53,6 +56,24 @@ struct TrainResult {
   nlohmann::json to_json() const;
 };
 
+// The loss terms of one step over the whole global batch.
+struct StepLoss {
+  double total = 0, wrist_t = 0, wrist_r = 0, other_t = 0, other_r = 0, penetration = 0, contact = 0;
+};
+
+// One optimiser step on a global batch: `rows` (`group` consecutive rows per grasp) and its noise eps [rows, S, 6].
+// shards == 1: the whole batch in this process. shards > 1 (data-parallel, docs/scaling.md): this process, shard
+// `shard`, takes its contiguous part of the grasps (dist::shard), normalised by the whole batch's counts
+// (model::loss_scale), so the sum over the ranks of the gradients, taken with one allreduce over one flat buffer
+// (nn::pack_gradients, the loss terms appended), is the whole batch's gradient; every rank then clips and applies
+// the same Adam step and weight-average update.
+StepLoss train_step(model::FuncoModel& net, const model::Schedule& sched, const std::vector<const model::HandInput*>& hands,
+                    const std::vector<const model::ObjectInput*>& objects, const std::vector<model::LossRow>& rows,
+                    const nn::Tensor& eps, int64_t group, nn::Adam& adam, float clip, nn::WeightEma* ema, int shard = 0,
+                    int shards = 1);
+
+// Under mpirun every rank runs this with the same options: rank 0 takes the run directory's lock, fills the caches
+// first and alone writes the checkpoints, loss.csv and loss.png; the others read the caches after it.
 TrainResult run_train_stage(const std::filesystem::path& cache_root, const std::filesystem::path& data_dir,
                             const TrainOptions& opt);
 

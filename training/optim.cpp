@@ -127,6 +127,45 @@ void WeightEma::load(std::vector<Tensor> shadows, int64_t steps, const std::stri
   t_ = steps;
 }
 
+std::vector<float> pack_gradients(const NamedParams& params, const std::vector<float>& extra) {
+  size_t n = 0;
+  for (auto& [name, p] : params) n += size_t(p.numel());
+  std::vector<float> buf(n + params.size() + extra.size(), 0.f);
+  size_t at = 0;
+  for (size_t i = 0; i < params.size(); ++i) {
+    const Var& p = params[i].second;
+    if (p.grad().defined()) {
+      const Tensor g = p.grad().contiguous();
+      std::copy_n(g.data(), g.numel(), buf.data() + at);
+      buf[n + i] = 1.f;
+    }
+    at += size_t(p.numel());
+  }
+  std::copy(extra.begin(), extra.end(), buf.begin() + std::ptrdiff_t(n + params.size()));
+  return buf;
+}
+
+std::vector<float> unpack_gradients(const NamedParams& params, const std::vector<float>& buf, size_t extra) {
+  size_t n = 0;
+  for (auto& [name, p] : params) n += size_t(p.numel());
+  if (buf.size() != n + params.size() + extra)
+    throw std::invalid_argument("unpack_gradients: buffer of " + std::to_string(buf.size()) + " values, expected " +
+                                std::to_string(n + params.size() + extra));
+  size_t at = 0;
+  for (size_t i = 0; i < params.size(); ++i) {
+    Var p = params[i].second;
+    if (buf[n + i] > 0.f) {
+      Tensor g = Tensor::empty(p.shape());
+      std::copy_n(buf.data() + at, p.numel(), g.data());
+      p.mutable_grad() = std::move(g);
+    } else {
+      p.zero_grad();
+    }
+    at += size_t(p.numel());
+  }
+  return {buf.begin() + std::ptrdiff_t(n + params.size()), buf.end()};
+}
+
 float clip_grad_norm(const std::vector<Var>& params, float max_norm) {
   double s = 0;
   for (auto& p : params) {

@@ -79,6 +79,14 @@ class WeightEma {
   int64_t t_ = 0;
 };
 
+// Data-parallel training (docs/scaling.md): every parameter's gradient (zeros where it has none), then one flag
+// per parameter (1 where it has a gradient), then `extra` values: the one flat buffer an allreduce sums over ranks.
+std::vector<float> pack_gradients(const NamedParams& params, const std::vector<float>& extra = {});
+// The summed buffer back into the gradients: a parameter gets its summed gradient where some rank had one (flag
+// sum > 0) and stays without one (Adam skips it, as in one process) where none had. Returns the `extra` values.
+// std::invalid_argument when the buffer's length does not fit the parameters.
+std::vector<float> unpack_gradients(const NamedParams& params, const std::vector<float>& buf, size_t extra);
+
 // Scales all gradients so their joint L2 norm is at most max_norm; returns the norm before clipping.
 float clip_grad_norm(const std::vector<Var>& params, float max_norm);
 

@@ -87,9 +87,23 @@ Tensor contact_parts(const FuncoModel& model, const std::vector<const HandInput*
   return c;
 }
 
+LossScale loss_scale(const std::vector<const HandInput*>& hands, const std::vector<LossRow>& rows) {
+  LossScale sc;
+  sc.rows = int64_t(rows.size());
+  for (auto& r : rows) {
+    if (r.hand < 0 || r.hand >= int(hands.size())) throw std::invalid_argument("loss_scale: row hand index out of range");
+    const float* v = hands[size_t(r.hand)]->valid.data();
+    for (int64_t s = 0; s < kSlots; ++s) {
+      sc.count[s == 0 ? 0 : 2] += 3.0 * v[s];
+      sc.count[s == 0 ? 1 : 3] += 3.0 * v[s];
+    }
+  }
+  return sc;
+}
+
 LossTerms diffusion_loss(const FuncoModel& model, const Schedule& sched, const std::vector<const HandInput*>& hands,
                          const std::vector<const ObjectInput*>& objects, const std::vector<LossRow>& rows,
-                         const Tensor& eps_in) {
+                         const Tensor& eps_in, const LossScale* whole) {
   const FuncoConfig& cfg = model.config();
   const int64_t B = int64_t(rows.size()), S = kSlots;
   if (eps_in.shape() != Shape{B, S, 6}) throw std::invalid_argument("diffusion_loss: noise must be " + shape_str({B, S, 6}));
@@ -127,10 +141,16 @@ LossTerms diffusion_loss(const FuncoModel& model, const Schedule& sched, const s
       }
   LossTerms L;
   Var target(eps);
-  L.wrist_t = masked_mse(eps_hat, target, m[0]);
-  L.wrist_r = masked_mse(eps_hat, target, m[1]);
-  L.other_t = masked_mse(eps_hat, target, m[2]);
-  L.other_r = masked_mse(eps_hat, target, m[3]);
+  // masked_mse's sum over the mask, divided by the whole batch's count instead of this shard's.
+  auto block = [&](int i) {
+    return whole ? sum(square(eps_hat - target) * Var(m[i])) / float(std::max(whole->count[size_t(i)], 1.0))
+                 : masked_mse(eps_hat, target, m[i]);
+  };
+  L.wrist_t = block(0);
+  L.wrist_r = block(1);
+  L.other_t = block(2);
+  L.other_r = block(3);
+  auto row_mean = [&](const Var& v) { return whole ? sum(v) / float(std::max<int64_t>(whole->rows, 1)) : mean(v); };
   L.total = L.wrist_t + L.wrist_r + L.other_t + L.other_r;
   if (cfg.lambda_p == 0 && cfg.lambda_c == 0) return L;
   // Geometric losses on the denoised arrangement x̂0 = (x_t − sqrt(1−ᾱ) ε̂) / sqrt(ᾱ), weighted by ᾱ².
@@ -145,7 +165,7 @@ LossTerms diffusion_loss(const FuncoModel& model, const Schedule& sched, const s
     gather_points(hands, rows, false, pts, w);
     Var phi = sdf_lookup(parts_to_object(poses, Var(pts), cond.mirror), grids);
     Var pen = sum(relu(-phi) * Var(w), {1}) * Var(inv_scale);  // [B], object-scale units
-    L.penetration = mean(pen * w_row);
+    L.penetration = row_mean(pen * w_row);
     geo = L.penetration * cfg.lambda_p;
   }
   if (cfg.lambda_c > 0) {
@@ -156,7 +176,7 @@ LossTerms diffusion_loss(const FuncoModel& model, const Schedule& sched, const s
     for (int64_t i = 0; i < B * S * Q; ++i) w.data()[i] *= contact.data()[i / Q];
     Var phi = sdf_lookup(parts_to_object(poses, Var(pts), cond.mirror), grids);
     Var con = sum(abs(phi) * Var(w), {1}) * Var(inv_scale);
-    L.contact = mean(con * w_row);
+    L.contact = row_mean(con * w_row);
     geo = geo.defined() ? geo + L.contact * cfg.lambda_c : L.contact * cfg.lambda_c;
   }
   L.total = L.total + geo;

@@ -39,10 +39,20 @@ struct LossTerms {
 
 RowSpec row_spec(const LossRow& r, const ObjectInput& o);
 
-// eps: [B, S, 6] standard normal noise (masked to valid channels inside).
+// The normalisers of a whole batch: each L_d block's mask count (valid slots × 3 channels) and the row count.
+// A shard of the batch passed with the whole batch's LossScale gets a loss whose sum over the shards (and so the
+// sum of their gradients) is the whole batch's loss (data-parallel training, docs/scaling.md).
+struct LossScale {
+  std::array<double, 4> count{};  // wrist t, wrist r, other t, other r
+  int64_t rows = 0;
+};
+LossScale loss_scale(const std::vector<const HandInput*>& hands, const std::vector<LossRow>& rows);
+
+// eps: [B, S, 6] standard normal noise (masked to valid channels inside). `whole`: normalise by a larger batch's
+// counts instead of these rows' own (nullptr: these rows are the batch).
 LossTerms diffusion_loss(const FuncoModel& model, const Schedule& sched, const std::vector<const HandInput*>& hands,
                          const std::vector<const ObjectInput*>& objects, const std::vector<LossRow>& rows,
-                         const Tensor& eps);
+                         const Tensor& eps, const LossScale* whole = nullptr);
 
 // Which valid slots of x0 (per row) are contact parts: some region point within cfg.contact_threshold of the
 // surface. [B, S] of 0/1.

@@ -5,14 +5,16 @@
 
 #include "pipeline/cli/command.hpp"
 #include "pipeline/core/error.hpp"
+#include "pipeline/dist/distributed.hpp"
 
 namespace funco::cli {
 namespace {
 
-Registrar reg("bench", "run a benchmark area (hands, objects, autograd, eval, synth, generate)", [](CLI::App& sub, Globals& g) {
+Registrar reg("bench", "run a benchmark area (hands, objects, autograd, eval, synth, generate, train; train also under mpirun)", [](CLI::App& sub, Globals& g) {
   static std::string area;
   sub.add_option("area", area, "benchmark area")->required();
   sub.callback([&g] {
+    if (dist::size() > 1 && area != "train") throw InputError("bench " + area + ": runs in one process; under mpirun only bench train");
     for (auto& [name, fn] : benches()) {
       if (name != area) continue;
       auto results = fn(g);

@@ -6,6 +6,7 @@
 #include "models/funco/checkpoint.hpp"
 #include "pipeline/cli/command.hpp"
 #include "pipeline/core/error.hpp"
+#include "pipeline/dist/distributed.hpp"
 #include "stages/train.hpp"
 
 namespace funco::cli {
@@ -27,6 +28,9 @@ Registrar train_cmd("train", "train the FunCo model: --config cpu|paper|tiny|FIL
   sub.add_option("--vqvae", vqvae, "frozen VQ-VAE checkpoint (default: the committed models/checkpoints/vqvae.ckpt, else an untrained, seeded encoder)");
   sub.add_option("--init", init, "warm start a new --out from this checkpoint's weights (same architecture; fresh optimiser "
                                  "and epochs; lr and loss weights from --config/--lr), e.g. models/checkpoints/funco_cpu.ckpt on a larger grasp set");
+  static std::vector<std::string> val_objects;
+  sub.add_option("--val-objects", val_objects, "grasps on these objects are validation grasps too (besides the split's "
+                                               "held-out objects), e.g. shape+box")->delimiter(',');
   static bool keep_epochs = false;
   sub.add_flag("--keep-epochs", keep_epochs, "also write DIR/epoch_NNN.ckpt (weights only; with `ema` also the average, epoch_NNN.ema.ckpt) after each epoch, e.g. for --average");
   static std::string export_to;
@@ -38,6 +42,7 @@ Registrar train_cmd("train", "train the FunCo model: --config cpu|paper|tiny|FIL
   sub.callback([&g] {
     if (!average.empty() && export_to.empty()) throw InputError("--average: give the output file with --export FILE");
     if (!export_to.empty()) {
+      if (dist::size() > 1) throw InputError("--export: runs in one process (without mpirun)");
       if (out.empty() && average.empty()) throw InputError("--export: give the run directory with --out DIR");
       const std::filesystem::path last = std::filesystem::path(out) / "last.ckpt";
       auto ck = average.empty() ? model::load_funco_checkpoint(last) : model::average_funco_checkpoints({average.begin(), average.end()});
@@ -51,7 +56,7 @@ Registrar train_cmd("train", "train the FunCo model: --config cpu|paper|tiny|FIL
     }
     if (grasps.empty() || out.empty()) throw InputError("train: give --grasps FILE and --out DIR");
     o.config = config, o.grasps = grasps, o.out = out, o.vqvae = vqvae, o.init = init, o.jobs = g.jobs, o.steps_per_epoch = steps;
-    o.keep_epochs = keep_epochs;
+    o.keep_epochs = keep_epochs, o.val_objects = val_objects;
     if (epochs >= 0) o.epochs = epochs;
     if (lr > 0) o.lr = lr;
     if (batch > 0) o.batch = batch;

@@ -1,4 +1,5 @@
 // funco: one executable, one subcommand per job. Exit codes: 0 ok, 2 bad input, 1 internal failure.
+#include <algorithm>
 #include <cstdio>
 #include <iostream>
 
@@ -6,6 +7,7 @@
 #include "pipeline/cli/command.hpp"
 #include "pipeline/core/error.hpp"
 #include "pipeline/core/paths.hpp"
+#include "pipeline/dist/distributed.hpp"
 
 namespace funco::cli {
 
@@ -27,14 +29,40 @@ std::filesystem::path Globals::optional_data_dir() const { return find_data_dir(
 std::filesystem::path Globals::cache_dir() const { return funco::cache_dir(cache); }
 
 void emit(const Globals& g, const nlohmann::json& result, const std::string& text) {
+  if (funco::dist::rank() != 0) return;  // under mpirun rank 0 reports for all
   if (g.json) std::cout << result.dump() << std::endl;
   else std::cout << text << std::flush;
 }
 
 }  // namespace funco::cli
 
+namespace {
+
+// The sub-commands that run as one job over several mpirun ranks (docs/scaling.md); any other is refused there.
+bool runs_distributed(const std::string& name) { return name == "train" || name == "bench"; }
+
+// Under mpirun an error on one rank would leave the others waiting for it: every rank ends with the same code.
+int finish(int code) {
+  if (code != 0 && funco::dist::size() > 1) funco::dist::abort(code);
+  funco::dist::finalize();
+  return code;
+}
+
+}  // namespace
+
 int main(int argc, char** argv) {
   using namespace funco::cli;
+  try {
+    funco::dist::init(argc, argv);
+  } catch (const funco::InputError& e) {
+    std::cerr << "error: " << e.what() << "\n";
+    return 2;
+  } catch (const std::exception& e) {
+    std::cerr << "internal error: " << e.what() << "\n";
+    return 1;
+  }
+  const std::string where = funco::dist::size() > 1 ? " (rank " + std::to_string(funco::dist::rank()) + " of " +
+                                                          std::to_string(funco::dist::size()) + ")" : "";
   CLI::App app{"funco: cross-embodiment dexterous grasp generation (FunCo-Grasp in C++)"};
   Globals g;
   app.add_option("--data", g.data, "data folder (default $FUNCO_DATA, else ../shared/data)");
@@ -59,16 +87,25 @@ int main(int argc, char** argv) {
     c.setup(*sub, g);
   }
   try {
+    if (funco::dist::size() > 1)
+      for (int i = 1; i < argc; ++i) {
+        const std::string a = argv[i];
+        auto c = std::find_if(list.begin(), list.end(), [&](auto& e) { return e.name == a; });
+        if (c == list.end()) continue;
+        if (!runs_distributed(a))
+          throw funco::InputError(a + ": runs in one process; of the sub-commands only train and bench run under mpirun");
+        break;
+      }
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    int code = app.exit(e);
-    return code == 0 ? 0 : 2;
+    int code = funco::dist::rank() == 0 ? app.exit(e) : (e.get_exit_code() == 0 ? 0 : 2);
+    return finish(code == 0 ? 0 : 2);
   } catch (const funco::InputError& e) {
-    std::cerr << "error: " << e.what() << "\n";
-    return 2;
+    std::cerr << "error" << where << ": " << e.what() << "\n";
+    return finish(2);
   } catch (const std::exception& e) {
-    std::cerr << "internal error: " << e.what() << "\n";
-    return 1;
+    std::cerr << "internal error" << where << ": " << e.what() << "\n";
+    return finish(1);
   }
-  return 0;
+  return finish(0);
 }
