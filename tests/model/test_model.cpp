@@ -305,3 +305,81 @@ TEST(ModelCheckpoint, AverageIsTheElementwiseMean) {
   funco::test::expect_input_error([&] { average_funco_checkpoints({dir / "a.ckpt", dir / "wide.ckpt"}); }, {"wide.ckpt", "node_dim"});
   funco::test::expect_input_error([&] { average_funco_checkpoints({dir / "a.ckpt", dir / "other_vq.ckpt"}); }, {"other_vq.ckpt", "VQ-VAE"});
 }
+
+// Data-parallel training (docs/scaling.md): shards of one batch, each normalised by the whole batch's counts
+// (loss_scale), give losses and gradients that sum to the whole batch's; loss_scale's counts are masked_mse's own
+// (one shard that is the whole batch gives the plain loss); two hands with different valid slots.
+TEST(ModelLoss, ShardsNormalisedByTheWholeBatchSumToItsLossAndGradient) {
+  nn::set_num_threads(1);
+  HandFixture f;
+  FuncoConfig cfg = tiny_config();
+  cfg.lambda_p = 1, cfg.lambda_c = 1;
+  cfg.contact_threshold = 0.03f;
+  FuncoModel model(cfg);
+  Schedule sched(cfg);
+  auto obj = fixture::make_sphere(0.05f, 25, cfg.object_dim, 3);
+  HandInput h = make_hand_input(f.tensors, cfg), h2 = h;
+  h2.valid = h.valid.clone();
+  for (int64_t s = kSlots - 4; s < kSlots; ++s) h2.valid.data()[s] = 0;  // a hand with fewer parts
+  const std::vector<const HandInput*> hands{&h, &h2};
+  std::vector<LossRow> rows;
+  for (int i = 0; i < 6; ++i) {
+    LossRow r = make_row(f, obj->input, i % 4, 50 + 90 * i, 0.004 * i);
+    r.hand = i % 3 == 2 ? 1 : 0;
+    rows.push_back(r);
+  }
+  nn::Rng rng(4);
+  Tensor eps = Tensor::randn({6, kSlots, 6}, rng);
+  const LossScale whole = loss_scale(hands, rows);
+  double expect_count = 0;  // independent: the valid slots' channels of every row
+  for (auto& r : rows)
+    for (int64_t s = 1; s < kSlots; ++s) expect_count += 3 * hands[size_t(r.hand)]->valid.data()[s];
+  EXPECT_EQ(whole.count[2], expect_count);
+  EXPECT_EQ(whole.count[0], 3.0 * 6);
+  EXPECT_EQ(whole.rows, 6);
+
+  auto params = model.named_parameters();
+  auto grads = [&] {
+    std::vector<std::vector<float>> g;
+    for (auto& [n, p] : params) {
+      std::vector<float> v(size_t(p.numel()), 0.f);
+      if (p.grad().defined()) {
+        Tensor c = p.grad().contiguous();
+        std::copy_n(c.data(), c.numel(), v.data());
+      }
+      g.push_back(v);
+    }
+    return g;
+  };
+  for (auto& [n, p] : params) p.zero_grad();
+  LossTerms full = diffusion_loss(model, sched, hands, {&obj->input}, rows, eps);
+  ASSERT_TRUE(full.penetration.defined() && full.contact.defined());
+  full.total.backward();
+  const auto g_full = grads();
+  {
+    for (auto& [n, p] : params) p.zero_grad();
+    LossTerms same = diffusion_loss(model, sched, hands, {&obj->input}, rows, eps, &whole);
+    EXPECT_NEAR(same.total.item(), full.total.item(), 1e-6 * std::abs(full.total.item()));
+    EXPECT_NEAR(same.other_t.item(), full.other_t.item(), 1e-6 * std::abs(full.other_t.item()));
+  }
+  for (auto& [n, p] : params) p.zero_grad();
+  double total = 0, contact = 0, other_r = 0;
+  for (auto [a, b] : {std::pair<int64_t, int64_t>{0, 2}, {2, 6}}) {  // gradients accumulate over the two shards
+    std::vector<LossRow> part(rows.begin() + a, rows.begin() + b);
+    LossTerms L = diffusion_loss(model, sched, hands, {&obj->input}, part, eps.slice(0, a, b).contiguous(), &whole);
+    L.total.backward();
+    total += L.total.item(), contact += L.contact.item(), other_r += L.other_r.item();
+  }
+  EXPECT_NEAR(total, full.total.item(), 1e-5 * std::abs(full.total.item()));
+  EXPECT_NEAR(contact, full.contact.item(), 1e-5 * std::abs(full.contact.item()));
+  EXPECT_NEAR(other_r, full.other_r.item(), 1e-5 * std::abs(full.other_r.item()));
+  const auto g_sum = grads();
+  double worst = 0, norm = 0;
+  for (size_t i = 0; i < g_full.size(); ++i)
+    for (size_t j = 0; j < g_full[i].size(); ++j) {
+      worst = std::max(worst, double(std::abs(g_full[i][j] - g_sum[i][j])));
+      norm = std::max(norm, double(std::abs(g_full[i][j])));
+    }
+  EXPECT_GT(norm, 1e-4);
+  EXPECT_LT(worst, 1e-5 * norm);
+}

@@ -270,3 +270,28 @@ TEST(NnLearning, MlpFitsSmoothFunction) {
   EXPECT_LT(err, 1e-3f);
   RecordProperty("heldout_mse", std::to_string(err));
 }
+
+// The flat buffer of data-parallel training: the gradients in parameter order, one has-gradient flag per parameter,
+// then the extra values; the sum of two ranks' buffers unpacks to the sum of their gradients (written out by hand
+// here), and a parameter no rank has a gradient for stays without one.
+TEST(NnOptim, GradientBufferPacksSumsAndUnpacks) {
+  Var a(Tensor::from({2}, {1.f, -2.f}), true), b(Tensor::from({3}, {0.5f, 1.f, 2.f}), true), c(Tensor::from({1}, {4.f}), true);
+  NamedParams params{{"a", a}, {"b", b}, {"c", c}};
+  sum(square(a) * 3.f + 0.f).backward();  // rank 0: grad a = 6a, b and c none
+  std::vector<float> r0 = pack_gradients(params, {1.5f});
+  EXPECT_EQ(r0, (std::vector<float>{6.f, -12.f, 0.f, 0.f, 0.f, 0.f, 1.f, 0.f, 0.f, 1.5f}));
+  for (auto& [n, p] : params) p.zero_grad();
+  (sum(a) + sum(b * b)).backward();  // rank 1: grad a = 1, grad b = 2b
+  std::vector<float> r1 = pack_gradients(params, {2.f});
+  std::vector<float> total(r0.size());
+  for (size_t i = 0; i < r0.size(); ++i) total[i] = r0[i] + r1[i];
+  for (auto& [n, p] : params) p.zero_grad();
+  std::vector<float> extra = unpack_gradients(params, total, 1);
+  EXPECT_EQ(extra, std::vector<float>{3.5f});
+  ASSERT_TRUE(a.grad().defined() && b.grad().defined());
+  EXPECT_FALSE(c.grad().defined()) << "no rank had a gradient for c: Adam skips it, as in one process";
+  EXPECT_FLOAT_EQ(a.grad().data()[0], 7.f);
+  EXPECT_FLOAT_EQ(a.grad().data()[1], -11.f);
+  for (int i = 0; i < 3; ++i) EXPECT_FLOAT_EQ(b.grad().data()[i], 2.f * b.value().data()[i]);
+  EXPECT_THROW(unpack_gradients(params, total, 2), std::invalid_argument);
+}

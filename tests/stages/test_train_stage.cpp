@@ -3,7 +3,11 @@
 // --keep-epochs keeps each epoch's weights.
 #include <gtest/gtest.h>
 
+#include <cstdlib>
 #include <random>
+#include <sstream>
+
+#include <sys/wait.h>
 
 #include "datasets/grasps/text_io.hpp"
 #include "datasets/hand/hand_registry.hpp"
@@ -120,4 +124,100 @@ TEST(TrainStage, WeightAverageIsKeptExportedAndResumed) {
 
   auto plain = model::load_funco_checkpoint(run / "epoch_001.ckpt");  // weights-only files hold no average
   funco::test::expect_input_error([&] { model::use_weight_average(plain, "epoch_001.ckpt"); }, {"epoch_001.ckpt", "no weight average"});
+}
+
+namespace {
+
+// loss.csv as numbers per row, without the timing columns (seconds, rows_per_second); empty fields as NaN.
+std::vector<std::vector<double>> loss_rows(const fs::path& file) {
+  std::istringstream in(funco::read_file(file));
+  std::string line;
+  std::getline(in, line);
+  std::vector<std::vector<double>> rows;
+  while (std::getline(in, line)) {
+    std::vector<double> row;
+    std::stringstream ls(line);
+    for (std::string f; std::getline(ls, f, ',');) row.push_back(f.empty() ? NAN : std::stod(f));
+    row.resize(row.size() - 2);
+    rows.push_back(row);
+  }
+  return rows;
+}
+
+// Two checkpoints' weights: the L2 norm of their difference relative to the norm of the first (all tensors), and the
+// largest element difference; the name of the tensor holding it in `where`.
+std::pair<double, double> weight_differences(const fs::path& a, const fs::path& b, std::string& where) {
+  auto A = model::load_funco_checkpoint(a), B = model::load_funco_checkpoint(b);
+  auto pa = A.model->named_parameters(), pb = B.model->named_parameters();
+  double d2 = 0, n2 = 0, worst = 0;
+  for (size_t i = 0; i < pa.size(); ++i)
+    for (int64_t j = 0; j < pa[i].second.numel(); ++j) {
+      const double x = pa[i].second.value().data()[j], y = pb[i].second.value().data()[j];
+      d2 += (x - y) * (x - y), n2 += x * x;
+      if (std::abs(x - y) > worst) worst = std::abs(x - y), where = pa[i].first;
+    }
+  return {std::sqrt(d2 / std::max(n2, 1e-30)), worst};
+}
+
+int run_shell(const std::string& cmd) {
+  const int rc = std::system(cmd.c_str());
+  return WIFEXITED(rc) ? WEXITSTATUS(rc) : 128;
+}
+
+}  // namespace
+
+// Data-parallel training (docs/scaling.md): two ranks under mpirun (their own cache, filled by rank 0 first) train
+// the tiny config on shards of the same global batch of 3 grasps (2 + 1) as one process: one epoch, then a resume
+// from last.ckpt for the second; losses, validation losses (held-out shape+box grasps) and weights agree within
+// 1e-5 relative, the weights within 1e-4 (see below), and --keep-epochs kept epoch 1. An error on the ranks ends the job with a message and exit 2.
+TEST(TrainStage, TwoMpiRanksMatchOneProcess) {
+  if (run_shell("command -v mpirun >/dev/null 2>&1") != 0) GTEST_SKIP() << "mpirun not found (apt-get install openmpi-bin): skipped";
+  fs::path dir = make_temp_dir("train_mpi");
+  write_parametric_grasps(dir / "a.csv", 10, 3);
+  TrainOptions o;
+  o.config = "tiny", o.grasps = dir / "a.csv", o.out = dir / "one", o.epochs = 2, o.steps_per_epoch = 3, o.batch = 3;
+  o.jobs = 1, o.val_objects = {"shape+box"};
+  TrainResult one = run_train_stage(dir / "cache", {}, o);
+  ASSERT_EQ(one.history.size(), 2u);
+  EXPECT_EQ(one.val_grasps, 5);
+  ASSERT_TRUE(std::isfinite(one.history[1].val_loss));
+
+  const std::string mpirun = "mpirun --oversubscribe --allow-run-as-root -np 2 " + std::string(FUNCO_EXE) + " --cache " +
+                             (dir / "cache2").string() + " --jobs 1 train --config tiny --grasps " + (dir / "a.csv").string() +
+                             " --out " + (dir / "two").string() + " --steps-per-epoch 3 --batch 3 --val-objects shape+box";
+  const std::string log = (dir / "mpirun.log").string();
+  ASSERT_EQ(run_shell(mpirun + " --epochs 1 --keep-epochs >" + log + " 2>&1"), 0) << funco::read_file(log);
+  EXPECT_TRUE(fs::exists(dir / "two" / "epoch_001.ckpt"));
+  ASSERT_EQ(run_shell(mpirun + " --epochs 2 --json >" + log + " 2>&1"), 0) << funco::read_file(log);
+  const std::string out = funco::read_file(log);
+  EXPECT_NE(out.find("\"start_epoch\":1"), std::string::npos) << out;  // resumed, and printed once (rank 0)
+  EXPECT_EQ(out.find("\"start_epoch\":1"), out.rfind("\"start_epoch\":1")) << out;
+
+  auto a = loss_rows(dir / "one" / "loss.csv"), b = loss_rows(dir / "two" / "loss.csv");
+  ASSERT_EQ(a.size(), 2u);
+  ASSERT_EQ(b.size(), 2u);
+  for (size_t e = 0; e < 2; ++e) {
+    ASSERT_EQ(a[e].size(), b[e].size());
+    for (size_t c = 0; c < a[e].size(); ++c) {
+      if (std::isnan(a[e][c])) {
+        EXPECT_TRUE(std::isnan(b[e][c])) << "epoch " << e + 1 << " column " << c;
+        continue;
+      }
+      EXPECT_NEAR(b[e][c], a[e][c], 1e-5 * std::max(std::abs(a[e][c]), 1e-6)) << "epoch " << e + 1 << " column " << c;
+    }
+  }
+  std::string where;
+  const auto [rel, worst] = weight_differences(dir / "one" / "last.ckpt", dir / "two" / "last.ckpt", where);
+  // Not 1e-5: Adam divides each gradient by its own running RMS, so a gradient that is zero up to rounding (the
+  // attention biases a softmax is invariant to, e.g. unit.1.nn_bias.bias) turns float-order noise into steps of
+  // up to lr; measured 2.4e-5 relative (largest element 3e-4) after 6 steps, while every loss agrees within 1e-5.
+  EXPECT_LT(rel, 1e-4) << "largest difference " << worst << " in " << where;
+  std::printf("weights: relative L2 difference %.3g, largest %.3g (%s)\n", rel, worst, where.c_str());
+
+  const int rc = run_shell("mpirun --oversubscribe --allow-run-as-root -np 2 " + std::string(FUNCO_EXE) + " --cache " +
+                           (dir / "cache2").string() + " train --config tiny --grasps " + (dir / "missing.csv").string() +
+                           " --out " + (dir / "bad").string() + " >" + log + " 2>&1");
+  EXPECT_EQ(rc, 2) << funco::read_file(log);
+  EXPECT_NE(funco::read_file(log).find("missing.csv"), std::string::npos) << funco::read_file(log);
+  EXPECT_FALSE(fs::exists(dir / "bad" / "last.ckpt"));
 }

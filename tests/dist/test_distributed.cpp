@@ -1,0 +1,67 @@
+// pipeline/dist: the shards against a count of items per rank done one by one, and (run under mpirun by
+// ctest's dist.mpi_2ranks, or alone as rank 0 of 1) the sum and broadcast against closed forms in the rank.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cstdio>
+#include <cstdlib>
+#include <vector>
+
+#include "pipeline/dist/distributed.hpp"
+
+using namespace funco;
+
+TEST(Distributed, ShardsCoverEveryItemOnceInRankOrderBalanced) {
+  for (int ranks = 1; ranks <= 5; ++ranks)
+    for (int64_t n = 0; n <= 13; ++n) {
+      // Independent: deal the items out one at a time to the rank with the fewest so far (lowest rank on ties),
+      // then check sizes; ownership must be contiguous and in rank order.
+      std::vector<int64_t> count(size_t(ranks), 0);
+      for (int64_t i = 0; i < n; ++i) ++*std::min_element(count.begin(), count.end());
+      int64_t next = 0;
+      for (int r = 0; r < ranks; ++r) {
+        auto [a, b] = dist::shard(n, r, ranks);
+        EXPECT_EQ(a, next) << "n " << n << " ranks " << ranks << " rank " << r;
+        EXPECT_EQ(b - a, count[size_t(r)]) << "n " << n << " ranks " << ranks << " rank " << r;
+        next = b;
+      }
+      EXPECT_EQ(next, n);
+    }
+  EXPECT_THROW(dist::shard(4, 2, 2), std::invalid_argument);
+}
+
+// MPI starts (under mpirun) before the tests and ends after them.
+class MpiEnvironment : public ::testing::Environment {
+ public:
+  void SetUp() override {
+    int argc = 0;
+    char** argv = nullptr;
+    dist::init(argc, argv);
+  }
+  void TearDown() override { dist::finalize(); }
+};
+::testing::Environment* const mpi_env = ::testing::AddGlobalTestEnvironment(new MpiEnvironment);
+
+TEST(Distributed, SumAndBroadcastMatchClosedForms) {
+  const int r = dist::rank(), n = dist::size();
+  ASSERT_GE(n, 1);
+  ASSERT_LT(r, n);
+  std::vector<float> f(1000);
+  std::vector<double> d(3);
+  for (size_t i = 0; i < f.size(); ++i) f[i] = float(r + 1) * float(i % 17);
+  for (size_t i = 0; i < d.size(); ++i) d[i] = double(r + 1) * 0.1 * double(i + 1);
+  dist::allreduce_sum(f.data(), f.size());
+  dist::allreduce_sum(d.data(), d.size());
+  const double ranks_sum = n * (n + 1) / 2.0;  // sum over ranks of (r + 1)
+  for (size_t i = 0; i < f.size(); ++i) ASSERT_FLOAT_EQ(f[i], float(ranks_sum * double(i % 17))) << i;
+  for (size_t i = 0; i < d.size(); ++i) EXPECT_NEAR(d[i], ranks_sum * 0.1 * double(i + 1), 1e-12);
+  char msg[16] = {};
+  if (r == 0) std::snprintf(msg, sizeof msg, "from rank 0");
+  dist::broadcast(msg, sizeof msg);
+  EXPECT_STREQ(msg, "from rank 0");
+  int64_t big = r == 0 ? (int64_t(1) << 40) + 7 : -1;
+  dist::broadcast(&big, sizeof big);
+  EXPECT_EQ(big, (int64_t(1) << 40) + 7);
+  dist::barrier();
+  if (const char* want = std::getenv("FUNCO_TEST_RANKS")) EXPECT_EQ(n, std::atoi(want)) << "mpirun started another world size";
+}
