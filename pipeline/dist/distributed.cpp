@@ -21,12 +21,12 @@ bool g_started = false;  // MPI_Init was called by init()
 int g_rank = 0, g_size = 1, g_local = 1;
 constexpr size_t kChunk = size_t(1) << 28;  // elements per MPI call (counts are int)
 
+#ifndef FUNCO_HAVE_MPI
 int env_int(const char* name) {
   const char* v = std::getenv(name);
   return v && *v ? std::atoi(v) : 0;
 }
-
-#ifdef FUNCO_HAVE_MPI
+#else
 void check(int rc, const char* what) {
   if (rc != MPI_SUCCESS) {
     char msg[MPI_MAX_ERROR_STRING];
@@ -86,19 +86,24 @@ int rank() { return g_rank; }
 int size() { return g_size; }
 int local_size() { return g_local; }
 
-void allreduce_sum(float* data, size_t n) {
-  if (g_size <= 1) return;
 #ifdef FUNCO_HAVE_MPI
+// In place, in chunks of kChunk elements (MPI counts are int).
+template <class T>
+static void sum_in_chunks(T* data, size_t n, MPI_Datatype type) {
   for (size_t a = 0; a < n; a += kChunk)
-    check(MPI_Allreduce(MPI_IN_PLACE, data + a, int(std::min(kChunk, n - a)), MPI_FLOAT, MPI_SUM, MPI_COMM_WORLD), "MPI_Allreduce");
+    check(MPI_Allreduce(MPI_IN_PLACE, data + a, int(std::min(kChunk, n - a)), type, MPI_SUM, MPI_COMM_WORLD), "MPI_Allreduce");
+}
+#endif
+
+void allreduce_sum(float* data, size_t n) {
+#ifdef FUNCO_HAVE_MPI
+  if (g_size > 1) sum_in_chunks(data, n, MPI_FLOAT);
 #endif
 }
 
 void allreduce_sum(double* data, size_t n) {
-  if (g_size <= 1) return;
 #ifdef FUNCO_HAVE_MPI
-  for (size_t a = 0; a < n; a += kChunk)
-    check(MPI_Allreduce(MPI_IN_PLACE, data + a, int(std::min(kChunk, n - a)), MPI_DOUBLE, MPI_SUM, MPI_COMM_WORLD), "MPI_Allreduce");
+  if (g_size > 1) sum_in_chunks(data, n, MPI_DOUBLE);
 #endif
 }
 
