@@ -190,12 +190,13 @@ baseline: build objects
 
 # The checkpoint on every annotated hand x held-out object (issue #7), EVAL_N grasps per pair, simulated and
 # reported next to the synthesiser's held-out row when `make baseline` has run. Rows: funco (the paper's method, IK
-# only) and funco_refine (ours: the synthesiser's refinement after the IK, then cleared on the real surfaces,
-# generate --refine); funco_clear (generate --clear) moves each grasp just out of the object.
+# only), funco_refine (the synthesiser's refinement after the IK, then cleared on the real surfaces, generate
+# --refine) and funco_best (ours: --refine on three candidates per grasp, the lowest-energy one kept, --best-of 3);
+# funco_clear (generate --clear) moves each grasp just out of the object.
 EVAL_N   ?= 100
 EVAL_DIR ?= out/model_eval
 CKPT     ?= $(MODEL_CKPT)
-EVAL_ROWS ?= funco funco_refine
+EVAL_ROWS ?= funco funco_refine funco_best
 # EVAL_ENGINES=simbody,mujoco adds the MuJoCo cross-check to every row (docs/simulation.md).
 EVAL_ENGINES ?= simbody
 # Checkpoint selection without the test objects: EVAL_SPLIT=train EVAL_OBJECTS="..." (docs/log.md, session 10).
@@ -203,6 +204,7 @@ EVAL_SPLIT   ?= validate
 EVAL_OBJECTS ?=
 funco_clear_FLAGS  := --clear
 funco_refine_FLAGS := --refine
+funco_best_FLAGS   := --refine --best-of 3
 model-eval: build objects
 	@mkdir -p $(EVAL_DIR)
 	$(foreach r,$(EVAL_ROWS),$(RUN) generate --hands all --split $(EVAL_SPLIT) $(if $(EVAL_OBJECTS),--objects $(EVAL_OBJECTS),) --n $(EVAL_N) --ckpt $(CKPT) --method funco-cpu $($(r)_FLAGS) --out $(EVAL_DIR)/$(r).csv && \
