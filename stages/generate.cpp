@@ -146,23 +146,26 @@ GenerateSession::GenerateSession(const fs::path& cache_root, const fs::path& dat
 
 GenerateSession::~GenerateSession() = default;
 
+static std::string best_of_suffix(int k) { return k > 1 ? "+best" + std::to_string(k) : ""; }
+
 // Best of K: candidate i + k n (k < K) competes for slot i; the lowest energy wins.
 static void keep_best(const LoadedHand& hand, const object::ObjectModel& object, const GenerateOptions& opt,
                       GenerateResult& r, int jobs) {
   const std::vector<double> energy = grasp_energies(hand, object, r.grasps, jobs);
   const size_t n = size_t(opt.n);
-  GenerateResult best;
+  std::vector<grasps::GraspRecord> kept;
+  std::vector<double> kept_rms;
   for (size_t i = 0; i < n; ++i) {
     size_t pick = i;
     for (size_t c = i + n; c < r.grasps.size(); c += n)
       if (energy[c] < energy[pick]) pick = c;
-    best.grasps.push_back(std::move(r.grasps[pick]));
-    best.grasps.back().score = energy[pick];
-    best.grasps.back().method += "+best" + std::to_string(opt.best_of);
-    best.ik_rms.push_back(r.ik_rms[pick]);
+    kept.push_back(std::move(r.grasps[pick]));
+    kept.back().score = energy[pick];
+    kept.back().method += best_of_suffix(opt.best_of);
+    kept_rms.push_back(r.ik_rms[pick]);
   }
-  r.grasps = std::move(best.grasps);
-  r.ik_rms = std::move(best.ik_rms);
+  r.grasps = std::move(kept);
+  r.ik_rms = std::move(kept_rms);
 }
 
 GenerateResult GenerateSession::run(const GenerateOptions& opt) {
@@ -201,7 +204,7 @@ std::string refinement_suffix(GenerateOptions::Refinement r) {
 }
 
 std::string method_suffix(const GenerateOptions& opt) {
-  return refinement_suffix(opt.refinement) + (opt.best_of > 1 ? "+best" + std::to_string(opt.best_of) : "");
+  return refinement_suffix(opt.refinement) + best_of_suffix(opt.best_of);
 }
 
 std::vector<double> grasp_energies(const LoadedHand& hand, const object::ObjectModel& object,
