@@ -44,22 +44,24 @@ void generated_section(const Globals& g, const fs::path& data, const fs::path& d
   } else {
     runs = {{"parametric", "unseen"}};
   }
-  // Two rows, as in `make model-eval`: the paper's method (IK only) and ours (--refine after the IK).
+  // Two rows, as in `make model-eval`: the paper's method (IK only) and ours (--refine --best-of 3 after the IK).
   struct Row {
     GenerateOptions::Refinement refinement;
+    int best_of;
     const char *stem, *label;
   };
-  const Row rows[] = {{GenerateOptions::Refinement::none, "generated", "paper method (IK only)"},
-                      {GenerateOptions::Refinement::full, "generated_refine", "ours (`--refine`)"}};
+  const Row rows[] = {{GenerateOptions::Refinement::none, 1, "generated", "paper method (IK only)"},
+                      {GenerateOptions::Refinement::full, 3, "generated_best", "ours (`--refine --best-of 3`)"}};
   md << "| hand | | object | method | grasps | encode (ms) | diffusion (ms) | IK + refinement (ms) |\n|---|---|---|---|---|---|---|---|\n";
   GenerateSession session(g.cache_dir(), data, ckpt, g.jobs);
   std::vector<fs::path> results;
   std::ostringstream verdicts;
-  for (const auto& [refinement, stem, label] : rows) {
+  for (const auto& [refinement, best_of, stem, label] : rows) {
     std::vector<grasps::GraspRecord> all;
     for (const auto& [hand, kind] : runs) {
       GenerateOptions o;
       o.hand = hand, o.object = object, o.n = 8, o.ckpt = ckpt, o.jobs = g.jobs, o.refinement = refinement;
+      o.best_of = best_of;
       GenerateResult r = session.run(o);
       const auto& t = r.timing;
       const double n = double(r.grasps.size());
