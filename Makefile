@@ -204,6 +204,7 @@ EVAL_SPLIT   ?= validate
 EVAL_OBJECTS ?=
 funco_clear_FLAGS  := --clear
 funco_refine_FLAGS := --refine
+# --best-of 3 = kOursBestOf (stages/generate.hpp).
 funco_best_FLAGS   := --refine --best-of 3
 model-eval: build objects
 	@mkdir -p $(EVAL_DIR)

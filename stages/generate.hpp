@@ -44,6 +44,10 @@ struct GenerateOptions {
 // grasp pose from 6.5 mm (the coarse samples alone) to 0.8 mm, --refine's to 0.5 mm (docs/model.md).
 constexpr int kSurfaceRounds = 4;
 
+// Ours = --refine --best-of kOursBestOf: the demo, `funco bench generate` and `make model-eval`'s funco_best row
+// (funco_best_FLAGS in the Makefile) use it; fixed before its first run (docs/log.md, session 23).
+constexpr int kOursBestOf = 3;
+
 // "" / "+clear" / "+refine": what a refinement appends to the records' method.
 std::string refinement_suffix(GenerateOptions::Refinement r);
 // What the options append to the records' method: the refinement's suffix, then "+bestK" for best_of = K > 1.

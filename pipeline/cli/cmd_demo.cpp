@@ -51,7 +51,7 @@ void generated_section(const Globals& g, const fs::path& data, const fs::path& d
     const char *stem, *label;
   };
   const Row rows[] = {{GenerateOptions::Refinement::none, 1, "generated", "paper method (IK only)"},
-                      {GenerateOptions::Refinement::full, 3, "generated_best", "ours (`--refine --best-of 3`)"}};
+                      {GenerateOptions::Refinement::full, kOursBestOf, "generated_best", "ours (`--refine --best-of`)"}};
   md << "| hand | | object | method | grasps | encode (ms) | diffusion (ms) | IK + refinement (ms) |\n|---|---|---|---|---|---|---|---|\n";
   GenerateSession session(g.cache_dir(), data, ckpt, g.jobs);
   std::vector<fs::path> results;

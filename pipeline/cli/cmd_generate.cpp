@@ -252,14 +252,14 @@ std::vector<BenchResult> bench_generate(const Globals& g) {
       std::fprintf(stderr, "  %s training: %.0f grasp-timesteps/s (%.1f GFLOP/s)\n", cname, double(rows.size()) / st, fl / st);
     }
   }
-  // The whole of a grasp with the steps after the IK the paper does not have (--refine, --best-of 3): the committed
+  // The whole of a grasp with the steps after the IK the paper does not have (--refine, --best-of): the committed
   // checkpoint (trained weights: the refinement's work depends on how near the surface the grasps come) at batch 1,
   // one thread, on the demo box (an analytic shape with an SDF grid), best of 5 after a warm-up.
   GenerateOptions o;
   o.hand = hand_name, o.object = "shape+box", o.n = 1, o.ckpt = default_model_checkpoint(), o.jobs = 1;
   o.refinement = GenerateOptions::Refinement::full;
   GenerateSession session(g.cache_dir(), data, o.ckpt, 1);
-  for (int k : {1, 3}) {
+  for (int k : {1, kOursBestOf}) {
     o.best_of = k;
     session.run(o);
     double best = 1e30;
@@ -268,10 +268,10 @@ std::vector<BenchResult> bench_generate(const Globals& g) {
       const model::GenerateTiming t = session.run(o).timing;
       best = std::min(best, t.encode + t.diffusion + t.ik);
     }
-    const std::string name = "committed_cpu_batch1_refine" + std::string(k > 1 ? "_best3" : "") + "_seconds_per_grasp";
+    const std::string name = "committed_cpu_batch1_refine" + std::string(k > 1 ? "_best" + std::to_string(k) : "") + "_seconds_per_grasp";
     out.push_back({name, best, "s", target, best / target});
     std::fprintf(stderr, "  committed cpu checkpoint, --refine%s: %.4f s/grasp (batch 1, one thread, demo box)\n",
-                 k > 1 ? " --best-of 3" : "", best);
+                 k > 1 ? (" --best-of " + std::to_string(k)).c_str() : "", best);
   }
   nn::set_num_threads(g.jobs);
   return out;
