@@ -1,6 +1,9 @@
 #include "stages/eval.hpp"
 
+#include <algorithm>
 #include <cmath>
+#include <cstring>
+#include <stdexcept>
 #include <map>
 
 #include "datasets/grasps/text_io.hpp"
@@ -11,6 +14,8 @@
 #include "eval/simulator.hpp"
 #include "pipeline/core/cache.hpp"
 #include "pipeline/core/io.hpp"
+#include "pipeline/core/parallel.hpp"
+#include "pipeline/dist/distributed.hpp"
 #include "stages/simulate.hpp"
 #include "stages/grasp_files.hpp"
 
@@ -81,6 +86,65 @@ nlohmann::json agreement_json(const std::vector<grasps::GraspRecord>& records, c
   return out;
 }
 
+// SimResults as bytes, every field copied exactly (a new SimResult field must be added to both), for the gather of
+// the ranks' shares to rank 0 under mpirun.
+struct Packer {
+  std::string bytes;
+  template <class T>
+  void raw(const T& v) { bytes.append(reinterpret_cast<const char*>(&v), sizeof v); }
+  void str(const std::string& v) { raw(uint64_t(v.size())), bytes += v; }
+};
+struct Unpacker {
+  const std::string& bytes;
+  size_t at = 0;
+  template <class T>
+  void raw(T& v) {
+    if (at + sizeof v > bytes.size()) throw std::runtime_error("eval: truncated results from a rank");
+    std::memcpy(&v, bytes.data() + at, sizeof v), at += sizeof v;
+  }
+  void str(std::string& v) {
+    uint64_t n = 0;
+    raw(n);
+    if (n > bytes.size() - at) throw std::runtime_error("eval: truncated results from a rank");
+    v.assign(bytes, at, size_t(n)), at += size_t(n);
+  }
+};
+
+template <class IO, class R>
+void fields(IO& io, R& r) {
+  io.raw(r.success), io.str(r.failure), io.raw(r.held), io.str(r.protocol_failure), io.raw(r.penetration);
+  io.str(r.penetration_link), io.raw(r.penetration_object_side), io.raw(r.displacement), io.raw(r.closing_displacement);
+  for (int i = 0; i < 3; ++i) io.raw(r.final_position[i]);
+  for (int i = 0; i < 9; ++i) io.raw(r.final_rotation.data()[i]);
+  io.raw(r.start_penetration), io.raw(r.contacts_after_closing), io.raw(r.links_in_contact), io.raw(r.contacts_final);
+  io.raw(r.simulated_seconds), io.raw(r.cpu_seconds), io.raw(r.steps), io.raw(r.ballistic_from);
+}
+
+// One result per record, in record order. Under mpirun each rank simulates its contiguous share (dist::shard) with
+// `jobs` threads and rank 0 gathers the shares in rank order, which is record order: rank 0 gets every result,
+// the other ranks an empty vector. Each grasp is simulated on its own, so the results are the one-process ones.
+std::vector<eval::SimResult> simulate_shares(const fs::path& cache_root, const fs::path& data_dir,
+                                             const std::vector<grasps::GraspRecord>& records, const std::string& where,
+                                             const eval::SimOptions& opt, int jobs, const std::string& engine) {
+  const int ranks = dist::size();
+  if (ranks == 1) return simulate_records(cache_root, data_dir, records, where, opt, jobs, engine);
+  const auto [a, b] = dist::shard(int64_t(records.size()), dist::rank(), ranks);
+  std::vector<grasps::GraspRecord> mine(records.begin() + a, records.begin() + b);
+  Packer p;
+  if (!mine.empty())
+    for (auto& r : simulate_records(cache_root, data_dir, mine, where, opt, jobs, engine, size_t(a))) fields(p, r);
+  auto shares = dist::gather(p.bytes);
+  std::vector<eval::SimResult> out;
+  for (auto& bytes : shares) {
+    Unpacker u{bytes};
+    while (u.at < bytes.size()) fields(u, out.emplace_back());
+  }
+  if (dist::is_root() && out.size() != records.size())
+    throw std::runtime_error("eval: the ranks returned " + std::to_string(out.size()) + " results for " +
+                             std::to_string(records.size()) + " grasps");
+  return out;
+}
+
 }  // namespace
 
 EvalStageResult run_eval_stage(const fs::path& cache_root, const fs::path& data_dir, const fs::path& grasp_file,
@@ -116,13 +180,22 @@ EvalStageResult run_eval_stage(const fs::path& cache_root, const fs::path& data_
                      (o.filter_mode ? ".filter" : ".validate") +
                      (o.perturb_wrist_m > 0 ? ".wrist" + std::to_string(o.perturb_wrist_m) : "") + engines_tag;
   fs::path out = cache.path(item, ".json");
-  if (!o.force && cache.fresh(item, key)) {
-    auto doc = nlohmann::json::parse(read_file(out), nullptr, false);
-    if (!doc.is_discarded()) return {doc, false};
+  // Under mpirun rank 0 alone reads and writes the cache, and tells the others whether there is work; they return
+  // an empty document.
+  int fresh = 0;
+  nlohmann::json cached;
+  if (dist::is_root() && !o.force && cache.fresh(item, key)) {
+    cached = nlohmann::json::parse(read_file(out), nullptr, false);
+    fresh = !cached.is_discarded();
   }
+  dist::broadcast(&fresh, sizeof fresh);
+  if (fresh) return {dist::is_root() ? cached : nlohmann::json(), false};
 
+  // Threads per rank: --jobs, else the cores shared by the ranks on this machine.
+  const int jobs = o.jobs > 0 || dist::size() == 1 ? o.jobs : std::max(1, default_jobs() / std::max(1, dist::local_size()));
   std::vector<std::vector<eval::SimResult>> results;
-  for (auto& e : o.engines) results.push_back(simulate_records(cache_root, data_dir, records, grasp_file.string(), opt, o.jobs, e));
+  for (auto& e : o.engines) results.push_back(simulate_shares(cache_root, data_dir, records, grasp_file.string(), opt, jobs, e));
+  if (!dist::is_root()) return {nlohmann::json(), true};
 
   nlohmann::json doc = {{"grasps", grasp_file.string()}, {"mode", o.filter_mode ? "filter" : "validate"},
                         {"count", records.size()}, {"perturb_wrist_m", o.perturb_wrist_m},

@@ -4,6 +4,8 @@
 // engines; it is rebuilt when the grasp file, a hand's annotation/URDF, an object's mesh or the protocol changes.
 // perturb_wrist_m > 0 simulates every grasp with its wrist moved that far in a seeded random direction
 // (eval::perturb_wrists), a robustness probe cached separately.
+// Under mpirun (docs/scaling.md) every rank calls it: the grasps are split over the ranks, rank 0 gathers the results
+// and alone reads and writes the cache; the other ranks get a null document.
 #include <filesystem>
 #include <string>
 #include <vector>

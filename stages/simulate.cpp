@@ -45,7 +45,8 @@ eval::ConvexPieces object_pieces(const fs::path& cache_root, const fs::path& dat
 
 std::vector<eval::SimResult> simulate_records(const fs::path& cache_root, const fs::path& data_dir,
                                               const std::vector<grasps::GraspRecord>& records, const std::string& where,
-                                              const eval::SimOptions& opt, int jobs, const std::string& engine) {
+                                              const eval::SimOptions& opt, int jobs, const std::string& engine,
+                                              size_t first_record) {
   eval::check_engine(engine);
   std::map<std::pair<std::string, std::string>, std::vector<size_t>> groups;  // (hand, object) -> records
   for (size_t i = 0; i < records.size(); ++i) groups[{records[i].hand, records[i].object}].push_back(i);
@@ -65,14 +66,14 @@ std::vector<eval::SimResult> simulate_records(const fs::path& cache_root, const 
     std::vector<eval::GraspInput> in;
     for (size_t i : idx) {
       if (records[i].q.size() != h.model.dof())
-        fail_input(where, "record " + std::to_string(i + 1) + ": hand '" + hand + "' has " +
+        fail_input(where, "record " + std::to_string(first_record + i + 1) + ": hand '" + hand + "' has " +
                               std::to_string(h.model.dof()) + " joints, the record gives " +
                               std::to_string(records[i].q.size()));
       // Joints far outside their limits are not a pose of this hand (the simulator clamps, which would hide it).
       for (int d = 0; d < h.model.dof(); ++d) {
         const double lo = h.model.lower[d], hi = h.model.upper[d], slack = std::max(0.5, 0.5 * (hi - lo));
         if (records[i].q[d] < lo - slack || records[i].q[d] > hi + slack)
-          fail_input(where, "record " + std::to_string(i + 1) + ": joint '" + h.model.dof_names[size_t(d)] + "' = " +
+          fail_input(where, "record " + std::to_string(first_record + i + 1) + ": joint '" + h.model.dof_names[size_t(d)] + "' = " +
                                 std::to_string(records[i].q[d]) + " is far outside its limits [" + std::to_string(lo) +
                                 ", " + std::to_string(hi) + "]");
       }

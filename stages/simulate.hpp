@@ -30,9 +30,10 @@ eval::ConvexPieces object_pieces(const std::filesystem::path& cache_root, const 
                                  const std::string& object, const eval::ContactShape& shape);
 
 // One result per record, in record order, simulated by `engine` (eval::engine_names()). `where` names the records'
-// source in errors (joint count mismatch).
+// source in errors (joint count mismatch), which number the records from first_record + 1 (a part of a larger file).
 std::vector<eval::SimResult> simulate_records(const std::filesystem::path& cache_root, const std::filesystem::path& data_dir,
                                               const std::vector<grasps::GraspRecord>& records, const std::string& where,
-                                              const eval::SimOptions& opt, int jobs, const std::string& engine = "simbody");
+                                              const eval::SimOptions& opt, int jobs, const std::string& engine = "simbody",
+                                              size_t first_record = 0);
 
 }  // namespace funco

@@ -103,12 +103,16 @@ add_test(NAME cli.export_glb COMMAND bash -c
    $f --cache ${cli_cache} --json export --grasps $d/g.csv --out $d/glb --states | grep -q '\"grasps\":1';\
    test \"$(head -c 4 $d/glb/0001_parametric_shape+box.glb)\" = glTF")
 funco_cli_test(export_bad_rows 2 "--rows '9': '9' is outside 1..1" export --grasps ${CMAKE_CURRENT_SOURCE_DIR}/cli/one_grasp.csv --out /tmp/x --rows 9)
-# MPI (docs/scaling.md): the distributed module's sum and broadcast on 2 ranks; tests/stages runs `funco train` on 2
+# MPI (docs/scaling.md): the distributed module's sum, broadcast and gather on 2 ranks; tests/stages runs `funco train` on 2
 # ranks against one process (both skip without mpirun). CI runs as root, hence --allow-run-as-root.
 set(mpirun_2 "mpirun --oversubscribe --allow-run-as-root -np 2")
 add_test(NAME dist.mpi_2ranks COMMAND bash -c
   "command -v mpirun >/dev/null || { echo 'mpirun not found (apt-get install openmpi-bin): skipped'; exit 77; };\
    FUNCO_TEST_RANKS=2 ${mpirun_2} -x FUNCO_TEST_RANKS $<TARGET_FILE:test_dist>")
 set_tests_properties(dist.mpi_2ranks PROPERTIES SKIP_RETURN_CODE 77)
+# `funco eval --grasps` on 2 ranks writes the one-process result document (tests/cli/eval_mpi.sh).
+add_test(NAME cli.eval_mpi_2ranks COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/eval_mpi.sh $<TARGET_FILE:funco>
+         ${CMAKE_BINARY_DIR}/test_tmp/cli_eval_mpi)
+set_tests_properties(cli.eval_mpi_2ranks PROPERTIES SKIP_RETURN_CODE 77)
 target_compile_definitions(test_stages PRIVATE FUNCO_EXE="$<TARGET_FILE:funco>")
 add_dependencies(test_stages funco)

@@ -2,7 +2,8 @@
 // analytic shape, fingers closed until they touch) and prints the result. `funco bench eval`: CPU seconds
 // per simulated grasp (7 s of protocol) against the goal of 0.2 s per grasp per core.
 // `funco eval --grasps FILE`: every grasp of a grasp file (docs/formats.md), grouped by hand x object,
-// simulated on both cores; per-grasp results (optionally to --out CSV) and success/diversity aggregates.
+// simulated on both cores; per-grasp results (optionally to --out CSV) and success/diversity aggregates. Under
+// mpirun the grasps are split over the ranks (docs/scaling.md); rank 0 writes --out and prints.
 #include <cstdio>
 #include <sstream>
 
@@ -20,6 +21,7 @@
 #include "eval/simulator.hpp"
 #include "pipeline/cli/command.hpp"
 #include "pipeline/core/error.hpp"
+#include "pipeline/dist/distributed.hpp"
 #include "stages/grasp_files.hpp"
 
 namespace funco::cli {
@@ -28,6 +30,7 @@ namespace {
 // Prints the stage's result document; --out writes it as JSON (.json) or per-grasp CSV (any other name).
 void eval_file(const Globals& g, const std::string& file, const EvalStageOptions& opt, const std::string& out_file) {
   auto [doc, rebuilt] = run_eval_stage(g.cache_dir(), g.optional_data_dir(), file, opt);
+  if (!dist::is_root()) return;  // under mpirun rank 0 gathered the results: it alone writes --out and reports
   std::ostringstream text;
   auto pct = [](const nlohmann::json& v) { return 100 * v.get<double>(); };
   auto mm = [](const nlohmann::json& v) { return v.is_null() ? NAN : v.get<double>(); };
@@ -108,6 +111,7 @@ Registrar reg("eval", "simulate grasps with the D(R,O) protocol (Simbody; --engi
     if (!engines.empty()) eo.engines = engines;
     if (!file.empty()) return eval_file(g, file, eo, out_csv);
     if (!demo) throw InputError("eval: give --grasps FILE or --demo");
+    if (dist::size() > 1) throw InputError("eval: --demo runs in one process; under mpirun give --grasps FILE");
     if (!engine.empty() || !engines.empty()) throw InputError("eval: --demo runs the evaluator (Simbody); --engine/--engines need --grasps");
     auto data = hand == "parametric" ? std::filesystem::path() : g.data_dir();
     auto h = load_hand(data, hand);

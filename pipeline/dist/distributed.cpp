@@ -123,6 +123,35 @@ void barrier() {
 #endif
 }
 
+std::vector<std::string> gather(const std::string& mine, int root) {
+  if (g_size <= 1) return {mine};
+#ifdef FUNCO_HAVE_MPI
+  const bool at_root = g_rank == root;
+  const uint64_t n = mine.size();
+  std::vector<uint64_t> sizes(at_root ? size_t(g_size) : 0);
+  check(MPI_Gather(&n, 1, MPI_UINT64_T, sizes.data(), 1, MPI_UINT64_T, root, MPI_COMM_WORLD), "MPI_Gather");
+  if (n > uint64_t(INT_MAX)) throw std::runtime_error("dist::gather: over 2 GiB from one rank");
+  std::vector<int> counts, displs;
+  std::string all;
+  if (at_root) {
+    uint64_t total = 0;
+    for (uint64_t s : sizes) {
+      if (total + s > uint64_t(INT_MAX)) throw std::runtime_error("dist::gather: over 2 GiB in all");
+      displs.push_back(int(total)), counts.push_back(int(s));
+      total += s;
+    }
+    all.resize(size_t(total));
+  }
+  check(MPI_Gatherv(mine.data(), int(n), MPI_BYTE, all.data(), counts.data(), displs.data(), MPI_BYTE, root, MPI_COMM_WORLD),
+        "MPI_Gatherv");
+  std::vector<std::string> out;
+  for (size_t r = 0; r < counts.size(); ++r) out.push_back(all.substr(size_t(displs[r]), size_t(counts[r])));
+  return out;
+#else
+  return {mine};
+#endif
+}
+
 void abort(int code) {
   std::fflush(stdout);
   std::fflush(stderr);

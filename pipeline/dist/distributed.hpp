@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <string>
 #include <utility>
+#include <vector>
 
 namespace funco::dist {
 
@@ -28,6 +29,9 @@ void allreduce_sum(double* data, size_t n);
 // Rank root's bytes to every rank.
 void broadcast(void* data, size_t bytes, int root = 0);
 void barrier();
+// Every rank's bytes to rank root, in rank order (rank r's string at [r]); an empty vector on the other ranks.
+// One process: {mine}. The total must stay under 2 GiB (MPI counts are int); more is an error.
+std::vector<std::string> gather(const std::string& mine, int root = 0);
 // Ends every rank of the job with this exit code (after an error on one rank, which the others would wait for).
 [[noreturn]] void abort(int code);
 

@@ -65,3 +65,23 @@ TEST(Distributed, SumAndBroadcastMatchClosedForms) {
   dist::barrier();
   if (const char* want = std::getenv("FUNCO_TEST_RANKS")) EXPECT_EQ(n, std::atoi(want)) << "mpirun started another world size";
 }
+
+// Rank r sends r + 1 copies of a letter of its own (rank 1 of 3: "bb"), rank 0 of 2 none (an empty string must
+// arrive as one); rank 0 receives them in rank order, the other ranks nothing. One process: its own string back.
+TEST(Distributed, GatherBringsEveryRanksBytesToRootInRankOrder) {
+  const int r = dist::rank(), n = dist::size();
+  auto mine = [n](int k) { return n > 1 && k == 0 ? std::string() : std::string(size_t(k + 1), char('a' + k % 26)); };
+  std::string own = mine(r);
+  if (r == n - 1) own.push_back('\0'), own += "tail";  // bytes, not C strings
+  auto all = dist::gather(own);
+  if (r != 0) {
+    EXPECT_TRUE(all.empty());
+    return;
+  }
+  ASSERT_EQ(all.size(), size_t(n));
+  for (int k = 0; k < n; ++k) {
+    std::string want = mine(k);
+    if (k == n - 1) want.push_back('\0'), want += "tail";
+    EXPECT_EQ(all[size_t(k)], want) << "rank " << k;
+  }
+}
