@@ -63,7 +63,9 @@ TEST(Distributed, SumAndBroadcastMatchClosedForms) {
   dist::broadcast(&big, sizeof big);
   EXPECT_EQ(big, (int64_t(1) << 40) + 7);
   dist::barrier();
-  if (const char* want = std::getenv("FUNCO_TEST_RANKS")) EXPECT_EQ(n, std::atoi(want)) << "mpirun started another world size";
+  if (const char* want = std::getenv("FUNCO_TEST_RANKS")) {
+    EXPECT_EQ(n, std::atoi(want)) << "mpirun started another world size";
+  }
 }
 
 // Rank r sends r + 1 copies of a letter of its own (rank 1 of 3: "bb"), rank 0 of 2 none (an empty string must
