@@ -14,7 +14,6 @@
 #include "eval/simulator.hpp"
 #include "pipeline/core/cache.hpp"
 #include "pipeline/core/io.hpp"
-#include "pipeline/core/parallel.hpp"
 #include "pipeline/dist/distributed.hpp"
 #include "stages/simulate.hpp"
 #include "stages/grasp_files.hpp"
@@ -192,7 +191,7 @@ EvalStageResult run_eval_stage(const fs::path& cache_root, const fs::path& data_
   if (fresh) return {dist::is_root() ? cached : nlohmann::json(), false};
 
   // Threads per rank: --jobs, else the cores shared by the ranks on this machine.
-  const int jobs = o.jobs > 0 || dist::size() == 1 ? o.jobs : std::max(1, default_jobs() / std::max(1, dist::local_size()));
+  const int jobs = dist::threads_per_rank(o.jobs);
   std::vector<std::vector<eval::SimResult>> results;
   for (auto& e : o.engines) results.push_back(simulate_shares(cache_root, data_dir, records, grasp_file.string(), opt, jobs, e));
   if (!dist::is_root()) return {nlohmann::json(), true};

@@ -26,7 +26,6 @@
 #include "pipeline/core/error.hpp"
 #include "pipeline/core/io.hpp"
 #include "pipeline/core/lock.hpp"
-#include "pipeline/core/parallel.hpp"
 #include "pipeline/core/progress.hpp"
 #include "pipeline/dist/distributed.hpp"
 #include "stages/hands.hpp"
@@ -173,44 +172,41 @@ uint64_t weights_hash(const nn::NamedParams& params) {
 
 }  // namespace
 
+// The seven loss terms of a step in StepLoss order (an undefined penetration / contact term is 0), as floats: the
+// values the ranks' reduction sums.
+static std::vector<float> step_terms(const model::LossTerms& L) {
+  return {L.total.item(),   L.wrist_t.item(), L.wrist_r.item(), L.other_t.item(), L.other_r.item(),
+          L.penetration.defined() ? L.penetration.item() : 0.f, L.contact.defined() ? L.contact.item() : 0.f};
+}
+
 StepLoss train_step(model::FuncoModel& net, const model::Schedule& sched, const std::vector<const model::HandInput*>& hands,
                     const std::vector<const model::ObjectInput*>& objects, const std::vector<LossRow>& rows, const Tensor& eps,
                     int64_t group, nn::Adam& adam, float clip, nn::WeightEma* ema, int shard, int shards) {
-  StepLoss out;
   adam.zero_grad();
+  std::vector<float> terms(7, 0.f);
   if (shards <= 1) {  // the whole batch here: the one-process step, unchanged
     model::LossTerms L = model::diffusion_loss(net, sched, hands, objects, rows, eps);
     L.total.backward();
-    if (clip > 0) nn::clip_grad_norm(net.parameters(), clip);
-    adam.step();
-    if (ema) ema->update();
-    out.total = L.total.item(), out.wrist_t = L.wrist_t.item(), out.wrist_r = L.wrist_r.item();
-    out.other_t = L.other_t.item(), out.other_r = L.other_r.item();
-    if (L.penetration.defined()) out.penetration = L.penetration.item();
-    if (L.contact.defined()) out.contact = L.contact.item();
-    return out;
+    terms = step_terms(L);
+  } else {
+    if (group < 1 || int64_t(rows.size()) % group != 0) throw std::invalid_argument("train_step: rows are not whole grasps");
+    const auto [g0, g1] = dist::shard(int64_t(rows.size()) / group, shard, shards);
+    if (g1 > g0) {  // a rank beyond the batch's grasps adds zeros
+      const model::LossScale whole = model::loss_scale(hands, rows);
+      std::vector<LossRow> mine(rows.begin() + g0 * group, rows.begin() + g1 * group);
+      model::LossTerms L =
+          model::diffusion_loss(net, sched, hands, objects, mine, eps.slice(0, g0 * group, g1 * group).contiguous(), &whole);
+      L.total.backward();
+      terms = step_terms(L);
+    }
+    std::vector<float> buf = nn::pack_gradients(adam.params(), terms);
+    dist::allreduce_sum(buf.data(), buf.size());  // the one reduction of the step
+    terms = nn::unpack_gradients(adam.params(), buf, terms.size());
   }
-  if (group < 1 || int64_t(rows.size()) % group != 0) throw std::invalid_argument("train_step: rows are not whole grasps");
-  const auto [g0, g1] = dist::shard(int64_t(rows.size()) / group, shard, shards);
-  std::vector<float> terms(7, 0.f);
-  if (g1 > g0) {  // a rank beyond the batch's grasps adds zeros
-    const model::LossScale whole = model::loss_scale(hands, rows);
-    std::vector<LossRow> mine(rows.begin() + g0 * group, rows.begin() + g1 * group);
-    model::LossTerms L =
-        model::diffusion_loss(net, sched, hands, objects, mine, eps.slice(0, g0 * group, g1 * group).contiguous(), &whole);
-    L.total.backward();
-    terms = {L.total.item(),   L.wrist_t.item(), L.wrist_r.item(), L.other_t.item(), L.other_r.item(),
-             L.penetration.defined() ? L.penetration.item() : 0.f, L.contact.defined() ? L.contact.item() : 0.f};
-  }
-  std::vector<float> buf = nn::pack_gradients(adam.params(), terms);
-  dist::allreduce_sum(buf.data(), buf.size());  // the one reduction of the step
-  terms = nn::unpack_gradients(adam.params(), buf, terms.size());
   if (clip > 0) nn::clip_grad_norm(net.parameters(), clip);
   adam.step();
   if (ema) ema->update();
-  out.total = terms[0], out.wrist_t = terms[1], out.wrist_r = terms[2], out.other_t = terms[3], out.other_r = terms[4];
-  out.penetration = terms[5], out.contact = terms[6];
-  return out;
+  return {terms[0], terms[1], terms[2], terms[3], terms[4], terms[5], terms[6]};
 }
 
 TrainResult run_train_stage(const fs::path& cache_root, const fs::path& data_dir, const TrainOptions& opt) {
@@ -229,7 +225,7 @@ TrainResult run_train_stage(const fs::path& cache_root, const fs::path& data_dir
   if (rank == 0) lock.emplace(opt.out);
   const fs::path ckpt = opt.out / "last.ckpt";
   // Threads per process: under mpirun the machine's cores are shared by its ranks (ranks x jobs <= cores).
-  const int jobs = opt.jobs > 0 || ranks == 1 ? opt.jobs : std::max(1, default_jobs() / std::max(1, dist::local_size()));
+  const int jobs = dist::threads_per_rank(opt.jobs);
   nn::set_num_threads(jobs);
   if (rank > 0) dist::barrier();  // rank 0 reads the inputs and fills the caches first; the others then read them
 

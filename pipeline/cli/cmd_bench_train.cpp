@@ -11,7 +11,6 @@
 #include "models/funco/object_input.hpp"
 #include "models/nn/kernels.hpp"
 #include "pipeline/cli/command.hpp"
-#include "pipeline/core/parallel.hpp"
 #include "pipeline/dist/distributed.hpp"
 #include "stages/train.hpp"
 
@@ -44,8 +43,7 @@ double median(std::vector<double> v) {
 
 std::vector<BenchResult> bench_train(const Globals& g) {
   const int rank = dist::rank(), ranks = dist::size();
-  const int jobs = g.jobs > 0 ? g.jobs : std::max(1, default_jobs() / std::max(1, dist::local_size()));
-  nn::set_num_threads(jobs);
+  nn::set_num_threads(dist::threads_per_rank(g.jobs));
   const fs::path data = g.optional_data_dir();
   const std::string hand_name = data.empty() ? "parametric" : "allegro";
   LoadedHand hand = load_hand(data, hand_name);

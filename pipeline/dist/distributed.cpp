@@ -7,6 +7,7 @@
 #include <stdexcept>
 
 #include "pipeline/core/error.hpp"
+#include "pipeline/core/parallel.hpp"
 
 #ifdef FUNCO_HAVE_MPI
 #define OMPI_SKIP_MPICXX 1
@@ -85,6 +86,10 @@ void finalize() {
 int rank() { return g_rank; }
 int size() { return g_size; }
 int local_size() { return g_local; }
+
+int threads_per_rank(int jobs) {
+  return jobs > 0 || g_size == 1 ? jobs : std::max(1, default_jobs() / std::max(1, g_local));
+}
 
 #ifdef FUNCO_HAVE_MPI
 // In place, in chunks of kChunk elements (MPI counts are int).

@@ -21,6 +21,9 @@ void finalize();  // MPI_Finalize when init started MPI; safe to call more than 
 int rank();        // 0 without mpirun
 int size();        // 1 without mpirun
 int local_size();  // ranks on this machine (MPI_COMM_TYPE_SHARED); 1 without mpirun
+// Threads for this process: `jobs` when given (> 0) or in one process (0 = all cores); under mpirun without them,
+// the machine's cores shared by its ranks (ranks x threads <= cores), at least 1.
+int threads_per_rank(int jobs);
 inline bool is_root() { return rank() == 0; }
 
 // Element-wise sum over all ranks, in place; every rank receives the same result.
