@@ -163,7 +163,7 @@ std::vector<BenchResult> bench_eval(const Globals& g) {
   };
   std::vector<Case> cases;
   if (!data.empty()) {
-    for (const char* h : {"allegro", "shadowhand", "barrett"})
+    for (const auto& h : hand_split().seen)  // the training hands (datasets/hand_split.yaml)
       for (const char* o : {"ycb+mustard_bottle", "ycb+pear"}) cases.push_back({h, o});
   } else {
     std::fprintf(stderr, "bench eval: no data folder, parametric hand on analytic shapes only\n");

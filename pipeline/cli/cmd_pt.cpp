@@ -7,6 +7,7 @@
 #include "datasets/grasps/cmap.hpp"
 #include "datasets/grasps/grasp_set.hpp"
 #include "datasets/grasps/text_io.hpp"
+#include "datasets/hand/hand_registry.hpp"
 #include "pipeline/core/paths.hpp"
 
 #include "datasets/torch/pt.hpp"
@@ -78,11 +79,11 @@ BenchRegistrar breg("data", [](const Globals& g) {
   std::mt19937 rng(1);
   std::uniform_real_distribution<double> u(-1, 1);
   std::vector<grasps::GraspRecord> recs(10000);
-  const int dofs[] = {16, 8, 22};
-  const char* hands[] = {"allegro", "barrett", "shadowhand"};
+  const int dofs[] = {16, 8, 22};  // joint counts of typical hands; the records only exercise the file formats
+  const auto& hands = hand_split().seen;
   for (size_t i = 0; i < recs.size(); ++i) {
     auto& r = recs[i];
-    r.hand = hands[i % 3];
+    r.hand = hands[i % hands.size()];
     r.object = "contactdb+object" + std::to_string(i % 48);
     r.T_w.linear() = Eigen::Quaterniond(u(rng), u(rng), u(rng), u(rng)).normalized().toRotationMatrix();
     r.T_w.translation() = Eigen::Vector3d(u(rng), u(rng), u(rng)) * 0.2;

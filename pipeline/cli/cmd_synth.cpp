@@ -166,7 +166,8 @@ std::vector<BenchResult> bench_synth(const Globals& g) {
   eval::pin_blas_threads();
   auto data = g.optional_data_dir();
   std::vector<std::pair<std::string, std::string>> cases;
-  if (!data.empty()) cases = {{"allegro", "ycb+lemon"}, {"barrett", "ycb+lemon"}, {"shadowhand", "ycb+lemon"}};
+  if (!data.empty())
+    for (const auto& hand : hand_split().seen) cases.emplace_back(hand, "ycb+lemon");  // datasets/hand_split.yaml
   else cases = {{"parametric", "box"}}, std::fprintf(stderr, "bench synth: no data folder, parametric hand on a box only\n");
   std::vector<BenchResult> out;
   for (auto& [hand, object] : cases) {
