@@ -93,10 +93,10 @@ if(TARGET funco_eval)
     set_target_properties(funco_eval PROPERTIES CXX_STANDARD 17)
   endif()
 endif()
-# Grasp synthesis for any annotated hand (DESIGN §8): approach sampling, closing, energy refinement.
+# Grasp synthesis for any annotated hand (docs/design.md §8): approach sampling, closing, energy refinement.
 funco_area(funco_synth  DIRS datasets/synth
            LINKS funco_hand funco_object funco_data fcl OpenMP::OpenMP_CXX)
-# The FunCo-Grasp model (DESIGN §10–11): MAF encoder, graph diffusion denoiser, training, DDIM sampling.
+# The FunCo-Grasp model (docs/design.md §10–11): MAF encoder, graph diffusion denoiser, training, DDIM sampling.
 funco_area(funco_model  DIRS models/funco
            LINKS funco_nn funco_hand funco_object funco_data)
 funco_area(funco_stages DIRS stages

@@ -1,6 +1,6 @@
 #pragma once
 // What the grasp simulator needs from an object: a signed distance (negative inside) with a CONTINUOUS
-// gradient field (CPodes stalls on a discontinuous normal field, DESIGN §9), mass properties at a density,
+// gradient field (CPodes stalls on a discontinuous normal field, docs/design.md §9), mass properties at a density,
 // and a triangle mesh for rendering. Analytic shapes for tests and benchmarks; GridShape adapts the object
 // models' grid SDF (models/object/sdf.hpp, smooth_grad).
 #include <cmath>

@@ -8,7 +8,7 @@
 #include <Eigen/Core>
 
 #include "models/hand/hand_model.hpp"
-#include "models/hand/pose.hpp"
+#include "models/geometry/pose.hpp"
 
 namespace funco::eval {
 

@@ -1,5 +1,5 @@
 #pragma once
-// Evaluation metrics of DESIGN §9: success rates (per object, per hand, mean over hands), diversity of the
+// Evaluation metrics of docs/design.md §9: success rates (per object, per hand, mean over hands), diversity of the
 // successful grasps, displacement distribution.
 #include <cmath>
 #include <map>
@@ -9,7 +9,7 @@
 #include <Eigen/Core>
 
 #include "eval/simulator.hpp"
-#include "models/hand/pose.hpp"
+#include "models/geometry/pose.hpp"
 
 namespace funco::eval {
 

@@ -1,5 +1,5 @@
 #pragma once
-// `funco report`: offline evaluation reports (DESIGN §9, §12) from the result JSON files of `funco eval --out`.
+// `funco report`: offline evaluation reports (docs/design.md §9, §12) from the result JSON files of `funco eval --out`.
 // Numbers come from eval/metrics.hpp; this module only groups the records, lays out the tables and writes
 // report.md, report.html (inline CSS, images as relative PNG links) and the PNG plots / renders.
 #include <filesystem>
@@ -11,7 +11,7 @@
 
 #include "eval/metrics.hpp"
 #include "eval/simulator.hpp"
-#include "models/hand/pose.hpp"
+#include "models/geometry/pose.hpp"
 
 namespace funco::eval {
 

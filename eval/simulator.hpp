@@ -1,5 +1,5 @@
 #pragma once
-// The D(R,O) grasp evaluation protocol in Simbody (DESIGN §9; choices measured in docs/simulation.md):
+// The D(R,O) grasp evaluation protocol in Simbody (docs/design.md §9; choices measured in docs/simulation.md):
 // hand links as bodies, the root welded to Ground at T_w (Ground frame = object frame), every joint
 // position-controlled (MobilityLinearSpring + MobilityLinearDamper, limits by MobilityLinearStop), the object
 // a free body at the origin, contact by a Force::Custom: hand surface samples against the object SDF with
@@ -14,7 +14,7 @@
 #include "eval/contact_shape.hpp"
 #include "models/hand/functional.hpp"
 #include "models/hand/hand_model.hpp"
-#include "models/hand/pose.hpp"
+#include "models/geometry/pose.hpp"
 #include "models/hand/surface_depth.hpp"
 
 namespace funco::eval {
@@ -25,7 +25,7 @@ namespace funco::eval {
 constexpr int kSimulatorVersion = 4;
 
 struct SimOptions {
-  // Protocol (DESIGN §9).
+  // Protocol (docs/design.md §9).
   double object_density = 500;       // kg/m^3
   double joint_stiffness = 1000;     // N m / rad (N / m for prismatic joints)
   double joint_damping = 200;        // N m s / rad
@@ -38,7 +38,7 @@ struct SimOptions {
   // Validity rule: a grasp whose hand overlaps the object deeper than max_penetration at the grasp pose (measured
   // on the real surfaces, models/hand/surface_depth.hpp) fails with "penetration" however well it holds; validate
   // mode still simulates it (SimResult::held is the paper's protocol alone). Filter mode is the training-set
-  // filter (DESIGN §8): it rejects such a grasp without simulating it and also needs |final object position| <=
+  // filter (docs/design.md §8): it rejects such a grasp without simulating it and also needs |final object position| <=
   // filter_position.
   double max_penetration = kMaxValidPenetration;  // m
   double depth_resolution = kDepthResolution;     // m, covering radius of the depth measure
@@ -46,7 +46,7 @@ struct SimOptions {
   double filter_position = 0.05;
   // Contact model.
   double friction = 3.0;
-  double contact_stiffness = 2e5;    // N/m per sample point (>= 1e5, DESIGN §9)
+  double contact_stiffness = 2e5;    // N/m per sample point (>= 1e5, docs/design.md §9)
   double contact_dissipation = 50;   // Hunt-Crossley c (s/m): f_n = k d (1 + c d_dot); 50 makes a finger's impact at
                                      // ~0.05 m/s nearly inelastic, as in a rigid-contact engine (docs/simulation.md)
   double slip_velocity = 5e-3;       // m/s, friction regularisation: f_t = mu f_n v / sqrt(v^2 + vs^2)
@@ -67,7 +67,7 @@ struct SimOptions {
   // farther from the wrist than the hand's reach + the object's size), its remaining free flight is computed in
   // closed form (COM) and by RK4 (torque-free rotation) instead of by CPodes. Same protocol, fewer steps.
   bool ballistic_exit = true;
-  // Joints that hold their value while the hand closes (abduction joints, joints moving no part; DESIGN §9) are
+  // Joints that hold their value while the hand closes (abduction joints, joints moving no part; docs/design.md §9) are
   // welded at it instead of held by the stiff PD: each one removes two states from every finite-difference
   // Jacobian column CPodes computes (about 20 % of the CPU; docs/simulation.md).
   bool weld_held_joints = true;

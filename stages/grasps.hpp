@@ -1,5 +1,5 @@
 #pragma once
-// `grasps` stage (DESIGN §8): training grasps for any annotated hand. Per hand x object it synthesises
+// `grasps` stage (docs/design.md §8): training grasps for any annotated hand. Per hand x object it synthesises
 // candidates in rounds (datasets/synth), simulates them in filter mode (stages/simulate) and keeps the
 // survivors. Each round is committed to the cache as it finishes, so an interrupted run resumes where it
 // stopped, and raising the target later only runs the missing rounds. `filter_grasps` filters any grasp

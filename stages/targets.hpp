@@ -1,5 +1,5 @@
 #pragma once
-// `targets` stage: grasp records -> per-grasp part poses (GraspTarget, DESIGN §6) via FK and the functional
+// `targets` stage: grasp records -> per-grasp part poses (GraspTarget, docs/design.md §6) via FK and the functional
 // parts, cached per (grasp file, hand). x0 is formed from them at training time against a reference pose.
 #include <filesystem>
 #include <functional>
@@ -14,7 +14,7 @@ namespace funco {
 struct TargetSet {
   std::string hand;
   std::vector<std::string> objects;   // distinct objects of the hand's grasps
-  std::vector<double> object_scales;  // per object (m), DESIGN §6 normalisation
+  std::vector<double> object_scales;  // per object (m), docs/design.md §6 normalisation
   std::vector<int> object_of;         // per grasp: index into objects
   std::vector<GraspTarget> targets;   // per grasp
   bool rebuilt = false;
@@ -27,7 +27,7 @@ std::vector<TargetSet> run_targets_stage(const std::filesystem::path& cache_root
                                          const std::filesystem::path& grasp_file, const ObjectScaleFn& object_scale,
                                          bool force = false);
 
-// Round trip of the representation (DESIGN §6, §11) without a model: each of up to `max_grasps` targets
+// Round trip of the representation (docs/design.md §6, §11) without a model: each of up to `max_grasps` targets
 // (evenly strided; 0 = all) → x0 against a reference drawn per grasp from `seed` → the generator's IK → a grasp
 // record (method "targets+ik"). Simulating those against the originals measures how much of a hand's data the
 // state + IK can represent: the ceiling of a perfect denoiser. `ik_rms` (optional) gets each solve's fit (m).

@@ -262,9 +262,9 @@ TrainResult run_train_stage(const fs::path& cache_root, const fs::path& data_dir
     init = load_matching(opt.init, true);
     vq = std::move(init->vqvae);
   } else if (!opt.vqvae.empty()) {
-    vq = nn::VqVae::load(opt.vqvae);
+    vq = nn::load_vqvae(opt.vqvae);
   } else if (fs::exists(default_vqvae_checkpoint())) {
-    vq = nn::VqVae::load(default_vqvae_checkpoint());  // the committed pre-trained encoder (make vqvae)
+    vq = nn::load_vqvae(default_vqvae_checkpoint());  // the committed pre-trained encoder (make vqvae)
   } else {
     vq = std::make_unique<nn::VqVae>(nn::VqVaeConfig{});  // untrained but frozen: centres + scale still carry geometry
   }

@@ -1,5 +1,5 @@
 #pragma once
-// `train` stage (DESIGN §10): grasp records → cached part-pose targets (run_targets_stage) → x0 against a
+// `train` stage (docs/design.md §10): grasp records → cached part-pose targets (run_targets_stage) → x0 against a
 // random reference configuration per row; object conditioning from the frozen VQ-VAE (each object encoded
 // once); 10 timesteps per grasp; balanced sampling over hands; Adam with a step schedule; validation loss on
 // the grasps of held-out objects; resumable from DIR/last.ckpt (optimiser state included); loss.csv + loss.png.

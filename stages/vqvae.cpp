@@ -66,7 +66,7 @@ VqStageResult run_vqvae_stage(const fs::path& cache_root, const fs::path& data_d
   if (!force && cache.fresh(item, key)) {
     try {
       history = nlohmann::json::parse(read_cache_file(history_path));
-      model = nn::VqVae::load(res.checkpoint);
+      model = nn::load_vqvae(res.checkpoint);
     } catch (const std::exception&) {
       model.reset();
     }
@@ -83,7 +83,7 @@ VqStageResult run_vqvae_stage(const fs::path& cache_root, const fs::path& data_d
     for (const auto& s : trained.history)
       history.push_back({{"epoch", s.epoch}, {"steps", s.steps}, {"chamfer", s.chamfer}, {"codes_used", s.codes_used},
                          {"perplexity", s.perplexity}, {"restarted", s.restarted}, {"seconds", s.seconds}});
-    model->save(res.checkpoint);
+    nn::save_vqvae(res.checkpoint, *model);
     write_file_atomic(history_path, history.dump(1));
     cache.commit(item, key, {res.checkpoint, history_path});
   }

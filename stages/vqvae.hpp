@@ -1,5 +1,5 @@
 #pragma once
-// `vqvae` stage (DESIGN §10): pre-trains the object VQ-VAE on the surface samples of the train objects that are
+// `vqvae` stage (docs/design.md §10): pre-trains the object VQ-VAE on the surface samples of the train objects that are
 // present, with augmentation, then it is frozen. Cached: the checkpoint plus a JSON report (reconstruction
 // Chamfer on train and held-out objects, codebook usage). The committed copy lives at default_vqvae_checkpoint().
 #include <filesystem>
@@ -7,7 +7,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "models/nn/vqvae.hpp"
+#include "training/vqvae_training.hpp"
 
 namespace funco {
 

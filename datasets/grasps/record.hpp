@@ -9,7 +9,7 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 
-#include "models/hand/pose.hpp"
+#include "models/geometry/pose.hpp"
 
 namespace funco::grasps {
 
@@ -30,7 +30,7 @@ struct GraspRecord {
 using Vector6d = Eigen::Matrix<double, 6, 1>;
 
 // Euler conversions (intrinsic XYZ, D(R,O)'s virtual joints x→y→z): euler_xyz_to_matrix / matrix_to_euler_xyz in
-// models/hand/pose.hpp.
+// models/geometry/pose.hpp.
 using funco::euler_xyz_to_matrix;
 using funco::matrix_to_euler_xyz;
 

@@ -1,5 +1,5 @@
 #pragma once
-// Grasp synthesiser for any annotated hand on any object (DESIGN §8, docs/synthesis.md): sample an approach
+// Grasp synthesiser for any annotated hand on any object (docs/design.md §8, docs/synthesis.md): sample an approach
 // (surface point, normal, roll, palm distance), open the hand, close every closing joint until its subtree
 // touches the object SDF, refine (wrist + joints) by Levenberg-Marquardt on a differentiable energy
 // (contact distance, force closure, object penetration, fingertip and link-capsule self-penetration, joint

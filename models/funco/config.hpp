@@ -1,5 +1,5 @@
 #pragma once
-// Configuration of the FunCo-Grasp model and its training (DESIGN §10). Presets: `paper` (the paper's sizes),
+// Configuration of the FunCo-Grasp model and its training (docs/design.md §10). Presets: `paper` (the paper's sizes),
 // `cpu` (trains on two cores in about an hour), `tiny` (unit tests). Serialised as JSON inside checkpoints and
 // readable from configs/*.json.
 #include <cstdint>

@@ -1,5 +1,5 @@
 #pragma once
-// Diffusion on the grasp state (DESIGN §10): linear β schedule over T steps, the training loss
+// Diffusion on the grasp state (docs/design.md §10): linear β schedule over T steps, the training loss
 // L = L_d + E[ᾱ_t² (λ_p L_p + λ_c L_c)] and the stochastic DDIM sampler.
 #include <array>
 #include <vector>

@@ -1,5 +1,5 @@
 #pragma once
-// Grasp generation for one hand (DESIGN §10–11): encode the object with the frozen VQ-VAE, condition the
+// Grasp generation for one hand (docs/design.md §10–11): encode the object with the frozen VQ-VAE, condition the
 // denoiser once (N, E, O, R), run the batched stochastic DDIM, turn each x̂0 into part positions and a wrist
 // pose and realise them with IK → GraspRecords (method "funco"). Works for any annotated hand.
 #include <array>

@@ -1,5 +1,5 @@
 #pragma once
-// The FunCo-Grasp network (DESIGN §10): MAF graph encoder (node branch: PointNet on each part cloud + region
+// The FunCo-Grasp network (docs/design.md §10): MAF graph encoder (node branch: PointNet on each part cloud + region
 // mask fused with the URDF attributes and labels, message passing over the hand graph → N; edge branch:
 // relative reference poses + hop distances → E) and the relation-aware graph denoiser (timestep embedding;
 // units of ON cross-attention + FFN and NN self-attention + FFN whose relation states are recomputed from the current

@@ -1,5 +1,5 @@
 #pragma once
-// Realisation of a grasp state (DESIGN §11): x (25×6) against reference configuration k → part positions →
+// Realisation of a grasp state (docs/design.md §11): x (25×6) against reference configuration k → part positions →
 // IK from the wrist pose it encodes and q_ref[k] → a grasp record (wrist pose + joint angles). Shared by the
 // generator and by `funco targets --realise`, which round-trips training grasps through x0 and IK to measure
 // how much of a hand's data the state + IK can represent. The IK solver and its targets are sized once per

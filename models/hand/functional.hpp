@@ -9,7 +9,7 @@
 
 #include <Eigen/Core>
 
-#include "datasets/hand/annotation.hpp"
+#include "models/hand/part_schema.hpp"
 #include "models/hand/hand_model.hpp"
 
 namespace funco {

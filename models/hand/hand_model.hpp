@@ -10,7 +10,7 @@
 
 #include <Eigen/Core>
 
-#include "models/hand/pose.hpp"
+#include "models/geometry/pose.hpp"
 #include "models/mesh/mesh.hpp"
 
 namespace funco {

@@ -1,5 +1,5 @@
 #pragma once
-// Realisation (DESIGN §11): Levenberg–Marquardt over (T_w, q) so that the parts' region centroids reach target
+// Realisation (docs/design.md §11): Levenberg–Marquardt over (T_w, q) so that the parts' region centroids reach target
 // positions, with soft hinge residuals at the joint limits. Sized once per hand; solve() does not allocate.
 #include <vector>
 

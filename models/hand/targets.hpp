@@ -1,5 +1,5 @@
 #pragma once
-// Grasp state of DESIGN §6: x ∈ R^{25×6} (translation + axis-angle per slot).
+// Grasp state of docs/design.md §6: x ∈ R^{25×6} (translation + axis-angle per slot).
 //   wrist slot: the wrist part's pose in the object frame, translation divided by the object scale;
 //   other slots: residual from the reference pose R_k (translation / scale, log(R_ref^T R)), both in the
 //   wrist-relative left-hand convention.

@@ -10,7 +10,7 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 
-#include "models/hand/pose.hpp"
+#include "models/geometry/pose.hpp"
 
 namespace funco {
 

@@ -1,5 +1,5 @@
 #pragma once
-// Differentiable signed-distance lookup for the geometric losses of the grasp model (DESIGN §10): trilinear
+// Differentiable signed-distance lookup for the geometric losses of the grasp model (docs/design.md §10): trilinear
 // interpolation of a regular SDF grid with its analytic gradient, one grid per batch entry. Unlike grid_sample
 // (one grid, z-fastest, zero gradient where clamped) points outside the grid box get the clamped value PLUS
 // their distance to the box, so a loss on |SDF| still pulls far-away points back toward the object.

@@ -1,5 +1,5 @@
 #pragma once
-// Object VQ-VAE (DESIGN.md §10, object encoder): 512 normalised points → 25 patch centres (FPS) with
+// Object VQ-VAE (docs/design.md §10, object encoder): 512 normalised points → 25 patch centres (FPS) with
 // 64-d PointNet++ patch features, each split into 4 × 16-d sub-vectors quantised against ONE
 // 1024-entry codebook shared by the four groups (straight-through gradient, codebook loss +
 // commitment 0.25, dead-code restarts during training); a per-patch MLP decodes the quantised
@@ -13,7 +13,6 @@
 #include <vector>
 
 #include "models/nn/pointnet.hpp"
-#include "training/optim.hpp"
 
 namespace funco::nn {
 
@@ -78,10 +77,6 @@ class VqVae : public Module {
   // Replaces codebook rows whose count is 0 by random rows of `latents` [n, D]; returns how many.
   int64_t restart_dead_codes(const Tensor& latents, const std::vector<int64_t>& counts, Rng& rng);
 
-  // Checkpoint (training/checkpoint.hpp) with the config as JSON; optimiser state when given.
-  void save(const std::filesystem::path& path, const Adam* optim = nullptr) const;
-  static std::unique_ptr<VqVae> load(const std::filesystem::path& path);
-
   Var codebook;  // [K, D]
 
  private:
@@ -92,39 +87,6 @@ class VqVae : public Module {
   SetAbstraction encoder_;
   MLP decoder_;
 };
-
-struct VqTrainOptions {
-  int64_t batch = 16;
-  float lr = 1e-3f;
-  float clip = 1.f;             // global gradient-norm clip
-  int64_t restart_every = 100;  // steps between dead-code restarts (0 = never); codes are also data-initialised at step 0
-  bool rotate_z = true;         // random rotation about z
-  float scale_jitter = 0.1f;    // per-axis scale factor in [1 − s, 1 + s]
-  float point_jitter = 0.005f;  // Gaussian noise σ on the normalised points
-};
-
-struct VqEpochStats {
-  int64_t epoch = 0, steps = 0;  // steps so far
-  double chamfer = 0;            // mean training reconstruction Chamfer this epoch (augmented inputs)
-  double codebook_loss = 0, commitment_loss = 0;
-  int64_t codes_used = 0;        // distinct codebook rows assigned this epoch
-  double perplexity = 0;         // exp(entropy) of the code histogram this epoch
-  int64_t restarted = 0;         // dead codes re-seeded this epoch
-  double seconds = 0;
-};
-
-using VqProgress = std::function<void(const VqEpochStats&)>;
-
-// Adam training with augmentation (rotation about z, anisotropic scaling, jitter, random subset of
-// num_points). Deterministic for a seed (and any thread count). Clouds are raw [N_i, 3] sets.
-std::vector<VqEpochStats> train_vqvae(VqVae& model, const std::vector<Tensor>& clouds, int64_t epochs, uint64_t seed,
-                                      const VqProgress& progress = {}, const VqTrainOptions& opt = {});
-struct VqTrainResult {
-  std::unique_ptr<VqVae> model;
-  std::vector<VqEpochStats> history;
-};
-VqTrainResult train_vqvae(const std::vector<Tensor>& clouds, const VqVaeConfig& cfg, int64_t epochs, uint64_t seed,
-                          const VqProgress& progress = {}, const VqTrainOptions& opt = {});
 
 // Mean Chamfer (normalised frame) between each cloud and reconstruct(), no augmentation, no grad.
 double evaluate_chamfer(const VqVae& model, const std::vector<Tensor>& clouds);

@@ -8,7 +8,7 @@
 
 namespace funco::object {
 
-inline constexpr double kDefaultDensity = 500.0;  // kg/m^3, the evaluation protocol's density (DESIGN §9)
+inline constexpr double kDefaultDensity = 500.0;  // kg/m^3, the evaluation protocol's density (docs/design.md §9)
 
 struct MassProperties {
   double density = kDefaultDensity;

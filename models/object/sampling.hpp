@@ -20,7 +20,7 @@ struct SurfaceSamples {
 SurfaceSamples sample_surface(const TriMesh& mesh, size_t n = kDefaultSurfaceSamples, uint64_t seed = 0x5eed);
 
 // Object scale = bounding radius about the object-frame origin: the largest distance of a surface
-// sample from (0,0,0). Translations of part poses are divided by it (DESIGN §6).
+// sample from (0,0,0). Translations of part poses are divided by it (docs/design.md §6).
 double object_scale(const SurfaceSamples& samples);
 
 }  // namespace funco::object

@@ -7,7 +7,7 @@
 //  * grad (exact derivative of the trilinear interpolant): consistent with the value, what an optimiser
 //    differentiating sdf(p) needs; discontinuous across cell faces.
 //  * smooth_grad: trilinear interpolation of per-node central-difference gradients precomputed on the
-//    grid. Continuous across cells (C0), as implicit integrators need (DESIGN §9); it is NOT the derivative
+//    grid. Continuous across cells (C0), as implicit integrators need (docs/design.md §9); it is NOT the derivative
 //    of the value, it differs from it by O(voxel).
 // Outside the grid the value is extrapolated as sdf(clamped point) + distance to the box (an upper bound
 // of the distance growth), gradient = in-box gradient components plus the outward box direction.

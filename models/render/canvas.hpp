@@ -8,7 +8,7 @@
 #include <Eigen/Core>
 #include <opencv2/core.hpp>
 
-#include "models/hand/pose.hpp"
+#include "models/geometry/pose.hpp"
 
 namespace funco {
 

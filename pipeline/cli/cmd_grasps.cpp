@@ -1,4 +1,4 @@
-// `funco grasps`: the training grasp set (DESIGN §8).
+// `funco grasps`: the training grasp set (docs/design.md §8).
 //   --build: synthesise + filter per hand x object (resumable stage), --out writes the assembled set (.fgs with a
 //            manifest: generator version, seeds, per-pair candidate and survivor counts);
 //   --filter FILE --out F: filter any grasp file (e.g. a D(R,O) cmap_dataset.pt) with the simulator;

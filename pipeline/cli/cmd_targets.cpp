@@ -14,7 +14,7 @@
 namespace funco::cli {
 namespace {
 
-Registrar targets_cmd("targets", "grasp file -> cached part-pose targets per hand (DESIGN §6)", [](CLI::App& sub, Globals& g) {
+Registrar targets_cmd("targets", "grasp file -> cached part-pose targets per hand (docs/design.md §6)", [](CLI::App& sub, Globals& g) {
   static std::string file;
   static bool force = false;
   static std::string realise;

@@ -10,7 +10,7 @@
 namespace funco::cli {
 namespace {
 
-Registrar vqvae_cmd("vqvae", "pre-train the object VQ-VAE on the train objects (DESIGN §10)", [](CLI::App& sub, Globals& g) {
+Registrar vqvae_cmd("vqvae", "pre-train the object VQ-VAE on the train objects (docs/design.md §10)", [](CLI::App& sub, Globals& g) {
   static VqStageOptions opt;
   static bool force = false, install = false;
   sub.add_option("--epochs", opt.epochs, "training epochs (each: every train object x --copies)")->check(CLI::Range(int64_t(1), int64_t(100000)));

@@ -1,4 +1,4 @@
-// Physical scenarios of the grasp simulator (DESIGN §9 sanity anchors) with the parametric hand and a
+// Physical scenarios of the grasp simulator (docs/design.md §9 sanity anchors) with the parametric hand and a
 // two-finger (index + thumb) variant, on analytic shapes. Grasps are constructed by FK + the object SDF.
 #include <gtest/gtest.h>
 

@@ -16,6 +16,7 @@
 #include "pipeline/core/error.hpp"
 #include "tests/support/gradcheck.hpp"
 #include "training/checkpoint.hpp"
+#include "training/vqvae_training.hpp"
 
 using namespace funco::nn;
 using namespace funco::nn::test;
@@ -430,8 +431,8 @@ TEST(VqVae, LearnsProceduralShapesAndRoundTripsCheckpoint) {
   EXPECT_GE(h.back().codes_used, 16) << "most codes should stay alive";
 
   fs::path p = tmpdir() / "vq.ckpt";
-  m.save(p);
-  auto back = VqVae::load(p);
+  save_vqvae(p, m);
+  auto back = load_vqvae(p);
   EXPECT_EQ(back->config().to_json(), cfg.to_json());
   for (const Tensor& c : test) {
     ObjectCode a = m.encode(c), b = back->encode(c);
@@ -444,7 +445,7 @@ TEST(VqVae, LearnsProceduralShapesAndRoundTripsCheckpoint) {
     ck.config = "{\"model\": \"denoiser\"}";
     save_checkpoint(tmpdir() / "other.ckpt", ck);
     try {
-      VqVae::load(tmpdir() / "other.ckpt");
+      load_vqvae(tmpdir() / "other.ckpt");
       ADD_FAILURE() << "expected InputError";
     } catch (const funco::InputError& e) {
       EXPECT_THAT(e.what(), ::testing::HasSubstr("other.ckpt"));
@@ -456,6 +457,6 @@ TEST(VqVae, LearnsProceduralShapesAndRoundTripsCheckpoint) {
     }
     bytes[bytes.size() / 2] ^= 0x5a;
     std::ofstream(tmpdir() / "damaged.ckpt", std::ios::binary) << bytes;
-    EXPECT_THROW(VqVae::load(tmpdir() / "damaged.ckpt"), funco::InputError);
+    EXPECT_THROW(load_vqvae(tmpdir() / "damaged.ckpt"), funco::InputError);
   }
 }

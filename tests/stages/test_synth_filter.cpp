@@ -1,4 +1,4 @@
-// Synthesised candidates against the simulator's filter mode (DESIGN §8/§9): the parametric hand on a box
+// Synthesised candidates against the simulator's filter mode (docs/design.md §8/§9): the parametric hand on a box
 // (no data needed) and allegro on a YCB object (data folder; docs/synthesis.md has the measured rates).
 #include <filesystem>
 
