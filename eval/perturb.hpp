@@ -11,6 +11,8 @@ namespace funco::eval {
 
 // Record i moves by `metres` along a direction uniform on the sphere, drawn from (seed, i) alone: the same file and
 // seed give the same probes. Rotation and joints are unchanged; metres = 0 returns the records as they are.
-std::vector<grasps::GraspRecord> perturb_wrists(std::vector<grasps::GraspRecord> records, double metres, uint64_t seed = 1);
+// first_index: records[k] is record first_index + k of a larger list (an mpirun rank's share), drawn as such.
+std::vector<grasps::GraspRecord> perturb_wrists(std::vector<grasps::GraspRecord> records, double metres, uint64_t seed = 1,
+                                                size_t first_index = 0);
 
 }  // namespace funco::eval

@@ -15,6 +15,7 @@
 #include "pipeline/core/cache.hpp"
 #include "pipeline/core/io.hpp"
 #include "pipeline/dist/distributed.hpp"
+#include "pipeline/dist/pack.hpp"
 #include "stages/simulate.hpp"
 #include "stages/grasp_files.hpp"
 
@@ -85,30 +86,8 @@ nlohmann::json agreement_json(const std::vector<grasps::GraspRecord>& records, c
   return out;
 }
 
-// SimResults as bytes, every field copied exactly (a new SimResult field must be added to both), for the gather of
-// the ranks' shares to rank 0 under mpirun.
-struct Packer {
-  std::string bytes;
-  template <class T>
-  void raw(const T& v) { bytes.append(reinterpret_cast<const char*>(&v), sizeof v); }
-  void str(const std::string& v) { raw(uint64_t(v.size())), bytes += v; }
-};
-struct Unpacker {
-  const std::string& bytes;
-  size_t at = 0;
-  template <class T>
-  void raw(T& v) {
-    if (at + sizeof v > bytes.size()) throw std::runtime_error("eval: truncated results from a rank");
-    std::memcpy(&v, bytes.data() + at, sizeof v), at += sizeof v;
-  }
-  void str(std::string& v) {
-    uint64_t n = 0;
-    raw(n);
-    if (n > bytes.size() - at) throw std::runtime_error("eval: truncated results from a rank");
-    v.assign(bytes, at, size_t(n)), at += size_t(n);
-  }
-};
-
+// A SimResult's fields for the gather of the ranks' shares to rank 0 under mpirun (dist::gather_items); a new
+// SimResult field must be added here.
 template <class IO, class R>
 void fields(IO& io, R& r) {
   io.raw(r.success), io.str(r.failure), io.raw(r.held), io.str(r.protocol_failure), io.raw(r.penetration);
@@ -129,15 +108,9 @@ std::vector<eval::SimResult> simulate_shares(const fs::path& cache_root, const f
   if (ranks == 1) return simulate_records(cache_root, data_dir, records, where, opt, jobs, engine);
   const auto [a, b] = dist::shard(int64_t(records.size()), dist::rank(), ranks);
   std::vector<grasps::GraspRecord> mine(records.begin() + a, records.begin() + b);
-  Packer p;
-  if (!mine.empty())
-    for (auto& r : simulate_records(cache_root, data_dir, mine, where, opt, jobs, engine, size_t(a))) fields(p, r);
-  auto shares = dist::gather(p.bytes);
-  std::vector<eval::SimResult> out;
-  for (auto& bytes : shares) {
-    Unpacker u{bytes};
-    while (u.at < bytes.size()) fields(u, out.emplace_back());
-  }
+  std::vector<eval::SimResult> done;
+  if (!mine.empty()) done = simulate_records(cache_root, data_dir, mine, where, opt, jobs, engine, size_t(a));
+  auto out = dist::gather_items(done, [](auto& io, auto& r) { fields(io, r); });
   if (dist::is_root() && out.size() != records.size())
     throw std::runtime_error("eval: the ranks returned " + std::to_string(out.size()) + " results for " +
                              std::to_string(records.size()) + " grasps");

@@ -21,6 +21,8 @@
 #include "pipeline/core/error.hpp"
 #include "pipeline/core/io.hpp"
 #include "pipeline/core/parallel.hpp"
+#include "pipeline/core/progress.hpp"
+#include "pipeline/dist/distributed.hpp"
 #include "stages/grasp_files.hpp"
 
 namespace funco {
@@ -238,6 +240,35 @@ void refine_grasps(const LoadedHand& hand, const object::ObjectModel& object, Ge
 GenerateResult run_generate_stage(const fs::path& cache_root, const fs::path& data_dir, const GenerateOptions& opt) {
   check_options(opt);  // before loading the checkpoint
   return GenerateSession(cache_root, data_dir, opt.ckpt, opt.jobs).run(opt);
+}
+
+GenerateSweepResult run_generate_sweep(const fs::path& cache_root, const fs::path& data_dir, GenerateOptions opt,
+                                       const std::vector<std::string>& hands, const std::vector<std::string>& objects,
+                                       const std::string& method) {
+  const int64_t pairs = int64_t(hands.size() * objects.size());
+  const auto [a, b] = dist::shard(pairs, dist::rank(), dist::size());
+  std::vector<grasps::GraspRecord> mine;
+  double t[3] = {0, 0, 0};
+  if (b > a) {  // a rank without pairs loads nothing
+    const uint64_t seed = opt.seed;
+    GenerateSession session(cache_root, data_dir, opt.ckpt, opt.jobs);
+    Progress bar("generate", size_t(b - a));
+    for (int64_t k = a; k < b; ++k) {
+      opt.hand = hands[size_t(k) / objects.size()], opt.object = objects[size_t(k) % objects.size()];
+      opt.cloud.clear(), opt.out.clear();
+      opt.seed = hash64(opt.hand + "|" + opt.object + "|" + std::to_string(seed));
+      GenerateResult r = session.run(opt);
+      for (auto& rec : r.grasps) {
+        if (!method.empty()) rec.method = method + method_suffix(opt);
+        mine.push_back(std::move(rec));
+      }
+      t[0] += r.timing.encode, t[1] += r.timing.diffusion, t[2] += r.timing.ik;
+      bar.tick();
+    }
+    bar.finish();
+  }
+  dist::allreduce_sum(t, 3);
+  return {gather_records(mine), {t[0], t[1], t[2]}};
 }
 
 }  // namespace funco

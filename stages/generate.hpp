@@ -91,6 +91,21 @@ class GenerateSession {
   std::unique_ptr<Impl> impl_;
 };
 
+// A sweep: opt.n grasps for every hand x object pair (hands outer, objects inner), in pair order; pair (h, o) is
+// sampled with seed hash64("h|o|opt.seed") alone, so a pair's grasps do not depend on the rest of the sweep.
+// method: when not empty, the records' method label instead of "funco" (the options' suffixes still appended).
+// opt.hand, opt.object, opt.cloud and opt.out are not used.
+// Under mpirun (docs/scaling.md) every rank calls it: the pairs are split over the ranks (dist::shard), each
+// generates its own with `opt.jobs` threads, and rank 0 gets every record, in pair order, the same bytes as one
+// process; the other ranks get none. The timing is summed over the ranks on every rank.
+struct GenerateSweepResult {
+  std::vector<grasps::GraspRecord> grasps;
+  model::GenerateTiming timing;
+};
+GenerateSweepResult run_generate_sweep(const std::filesystem::path& cache_root, const std::filesystem::path& data_dir,
+                                       GenerateOptions opt, const std::vector<std::string>& hands,
+                                       const std::vector<std::string>& objects, const std::string& method);
+
 // One run in its own session.
 GenerateResult run_generate_stage(const std::filesystem::path& cache_root, const std::filesystem::path& data_dir,
                                   const GenerateOptions& opt);

@@ -7,6 +7,7 @@
 #include "datasets/grasps/text_io.hpp"
 #include "datasets/hand/hand_registry.hpp"
 #include "pipeline/core/error.hpp"
+#include "pipeline/dist/pack.hpp"
 
 namespace funco {
 
@@ -59,6 +60,10 @@ void write_hand_grasps(const std::filesystem::path& file, std::vector<grasps::Gr
                        const std::filesystem::path& data_dir) {
   if (file.extension() == ".pt") convert_all(records, data_dir, false, to_dro_layout);
   grasps::write_grasps(file, records);
+}
+
+std::vector<grasps::GraspRecord> gather_records(const std::vector<grasps::GraspRecord>& mine) {
+  return dist::gather_items(mine, [](auto& io, auto& r) { record_fields(io, r); });
 }
 
 }  // namespace funco

@@ -22,4 +22,16 @@ std::vector<grasps::GraspRecord> read_hand_grasps(const std::filesystem::path& f
 void write_hand_grasps(const std::filesystem::path& file, std::vector<grasps::GraspRecord> records,
                        const std::filesystem::path& data_dir);
 
+// A record's fields for the ranks' exchanges under mpirun (pipeline/dist/pack.hpp): every number exactly, the
+// pose as its 4x4 matrix (a grasp set's quaternion would round it). A new GraspRecord field must be added here.
+template <class IO, class R>
+void record_fields(IO& io, R& r) {
+  io.str(r.hand), io.str(r.object), io.str(r.method), io.opt(r.seed), io.opt(r.score), io.raw(r.dro_layout);
+  for (int i = 0; i < 16; ++i) io.raw(r.T_w.matrix().data()[i]);
+  io.vec(r.q);
+}
+
+// Every rank's records to rank 0 in rank order (dist::gather_items); the other ranks get none.
+std::vector<grasps::GraspRecord> gather_records(const std::vector<grasps::GraspRecord>& mine);
+
 }  // namespace funco

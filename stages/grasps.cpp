@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <map>
 #include <set>
+#include <type_traits>
 
 #include "datasets/grasps/text_io.hpp"
 #include "datasets/object/split.hpp"
@@ -16,6 +17,8 @@
 #include "pipeline/core/error.hpp"
 #include "pipeline/core/io.hpp"
 #include "pipeline/core/progress.hpp"
+#include "pipeline/dist/distributed.hpp"
+#include "pipeline/dist/pack.hpp"
 #include "stages/simulate.hpp"
 #include "stages/grasp_files.hpp"
 
@@ -34,14 +37,15 @@ static eval::SimOptions filter_options() {
 
 std::vector<grasps::GraspRecord> filter_grasps(const fs::path& cache_root, const fs::path& data_dir,
                                                const std::vector<grasps::GraspRecord>& records, const std::string& where,
-                                               int jobs, std::vector<eval::SimResult>* results, const RobustMargin& margin) {
+                                               int jobs, std::vector<eval::SimResult>* results, const RobustMargin& margin,
+                                               size_t first_record) {
   if (!std::isfinite(margin.wrist_m) || margin.wrist_m < 0 || margin.trials < 1)
     throw InputError(where + ": robust margin needs a finite wrist distance >= 0 and trials >= 1");
-  auto r = simulate_records(cache_root, data_dir, records, where, filter_options(), jobs);
+  auto r = simulate_records(cache_root, data_dir, records, where, filter_options(), jobs, "simbody", first_record);
   std::vector<char> holds(records.size());
   for (size_t i = 0; i < records.size(); ++i) holds[i] = r[i].success;
   for (int t = 1; margin.wrist_m > 0 && t <= margin.trials; ++t) {
-    auto moved = eval::perturb_wrists(records, margin.wrist_m, uint64_t(t));
+    auto moved = eval::perturb_wrists(records, margin.wrist_m, uint64_t(t), first_record);
     std::vector<grasps::GraspRecord> probes;
     std::vector<size_t> index;
     for (size_t i = 0; i < records.size(); ++i)
@@ -80,6 +84,50 @@ static nlohmann::json carried_stage_pairs(const grasps::GraspSetManifest& input,
 
 static fs::path partial_path(const fs::path& out) { return out.parent_path() / (out.stem().string() + ".partial.fgs"); }
 
+// filter_grasps over the mpirun ranks: each filters its contiguous share of `records` (dist::shard; record numbers
+// and wrist probes as in the whole list, so the verdicts are the one-process ones) and rank 0 gets the survivors in
+// input order, the other ranks none. One process: filter_grasps itself.
+static std::vector<grasps::GraspRecord> filter_shares(const fs::path& cache_root, const fs::path& data_dir,
+                                                      const std::vector<grasps::GraspRecord>& records,
+                                                      const std::string& where, int jobs, const RobustMargin& margin) {
+  if (dist::size() == 1) return filter_grasps(cache_root, data_dir, records, where, jobs, nullptr, margin);
+  const auto [a, b] = dist::shard(int64_t(records.size()), dist::rank(), dist::size());
+  std::vector<grasps::GraspRecord> mine(records.begin() + a, records.begin() + b);
+  if (!mine.empty()) mine = filter_grasps(cache_root, data_dir, mine, where, jobs, nullptr, margin, size_t(a));
+  return gather_records(mine);
+}
+
+namespace {
+
+// What a partial file of `grasps --filter` holds: the survivors of its finished pairs, a prefix of the pair order.
+struct FilterProgress {
+  std::vector<grasps::GraspRecord> kept;  // rank 0 only under mpirun
+  std::set<std::string> done;             // "hand/object", on every rank
+};
+
+// Rank 0 reads the partial file when it was written for this very key (a damaged one starts again) and sends the
+// finished pairs to the other ranks, which skip them too.
+FilterProgress read_partial(const fs::path& partial, const nlohmann::json& key) {
+  FilterProgress p;
+  if (dist::is_root() && fs::exists(partial)) {
+    try {
+      auto set = grasps::read_grasp_set(partial);
+      if (set.manifest.extra.value("key", nlohmann::json()) == key) {
+        p.kept = std::move(set.records);
+        p.done = set.manifest.extra.at("done").get<std::set<std::string>>();
+      }
+    } catch (const std::exception&) {
+      p = FilterProgress{};
+    }
+  }
+  std::string done = nlohmann::json(p.done).dump();
+  dist::broadcast(done);
+  p.done = nlohmann::json::parse(done).get<std::set<std::string>>();
+  return p;
+}
+
+}  // namespace
+
 nlohmann::json filter_grasp_file(const fs::path& cache_root, const fs::path& data_dir, const fs::path& file,
                                  const std::vector<std::string>& hands, const std::vector<std::string>& objects,
                                  const RobustMargin& margin, const fs::path& out, int jobs) {
@@ -110,28 +158,17 @@ nlohmann::json filter_grasp_file(const fs::path& cache_root, const fs::path& dat
 
   // Resume: a partial file for this very key holds the survivors of its finished pairs (a prefix of `order`).
   const fs::path partial = partial_path(out);
-  std::vector<grasps::GraspRecord> kept;
-  std::set<std::string> done;
-  if (fs::exists(partial)) {
-    try {
-      auto set = grasps::read_grasp_set(partial);
-      if (set.manifest.extra.value("key", nlohmann::json()) == key) {
-        kept = std::move(set.records);
-        done = set.manifest.extra.at("done").get<std::set<std::string>>();
-      }
-    } catch (const std::exception&) {  // damaged: start again
-      kept.clear(), done.clear();
-    }
-  }
+  auto [kept, done] = read_partial(partial, key);
   const size_t resumed = done.size();
   for (const auto& pair : order) {
     if (done.count(pair)) continue;
     // Errors name the pair: a record's number there counts within it, not within the file.
-    auto k = filter_grasps(cache_root, data_dir, pairs[pair], file.string() + " (" + pair + ")", jobs, nullptr, margin);
+    auto k = filter_shares(cache_root, data_dir, pairs[pair], file.string() + " (" + pair + ")", jobs, margin);
     kept.insert(kept.end(), k.begin(), k.end());
     done.insert(pair);
-    grasps::write_grasp_set(partial, kept, manifest({{"key", key}, {"done", done}}));
+    if (dist::is_root()) grasps::write_grasp_set(partial, kept, manifest({{"key", key}, {"done", done}}));
   }
+  if (!dist::is_root()) return nullptr;  // rank 0 holds the survivors: it alone writes --out
   nlohmann::json summary = key;
   summary["input"] = file.string();
   summary["grasps"] = selected, summary["survivors"] = kept.size(), summary["pairs"] = order.size();
@@ -239,6 +276,104 @@ std::vector<std::string> default_objects(const fs::path& data_dir, const std::st
   return out;
 }
 
+// What every pair of the build shares.
+struct BuildContext {
+  const fs::path& cache_root;
+  const fs::path& data_dir;
+  const GraspsStageOptions& opt;
+  const StageCache& cache;
+  const grasps::GraspSet& resume;
+  nlohmann::json synth_key;
+};
+
+// Commits a pair's state to the cache (after every round: an interruption loses at most one round).
+void commit_pair(const BuildContext& c, const std::string& item, const nlohmann::json& key, const PairState& s) {
+  grasps::GraspSetManifest m;
+  m.generator = "funco grasps", m.generator_version = std::to_string(kStageVersion), m.seeds = {c.opt.seed};
+  m.extra = {{"item", item}};
+  write_grasp_set(c.cache.path(item, ".fgs"), s.survivors, m);
+  write_file_atomic(c.cache.path(item, ".json"), state_json(s).dump(1));
+  c.cache.commit(item, key, {c.cache.path(item, ".fgs"), c.cache.path(item, ".json")});
+}
+
+// Synthesises and filters rounds until the pair has its target or its candidates are spent.
+void run_rounds(const BuildContext& c, const LoadedHand& h, const std::string& object, const std::string& item,
+                const nlohmann::json& key, int target, PairState& s) {
+  const GraspsStageOptions& opt = c.opt;
+  auto model = object_model(c.cache_root, c.data_dir, object);
+  synth::GraspSynthesizer synthesizer(h.model, h.functional, model, synth_options(opt));
+  Progress bar(item + " grasps", size_t(target));
+  bar.resume(std::min<size_t>(s.survivors.size(), size_t(target)));
+  while (int(s.survivors.size()) < target && s.candidates < opt.max_candidates) {
+    const uint64_t round_seed = hash64(item + "|" + std::to_string(opt.seed) + "|" + std::to_string(s.rounds));
+    synth::SynthStats st;
+    auto cands = synthesizer.generate(opt.round, round_seed, &st);
+    s.synth_cpu += st.cpu_seconds;
+    s.attempts += st.attempts;
+    s.candidates += opt.round;  // a round counts in full, even when synthesis rejected some attempts
+    ++s.rounds;
+    std::vector<eval::SimResult> sims;
+    auto kept = cands.empty() ? cands : filter_grasps(c.cache_root, c.data_dir, cands, item, opt.jobs, &sims);
+    for (auto& r : sims) s.filter_cpu += r.cpu_seconds;
+    const size_t before = s.survivors.size();
+    s.survivors.insert(s.survivors.end(), kept.begin(), kept.end());
+    bar.tick(std::min<size_t>(s.survivors.size(), size_t(target)) - std::min<size_t>(before, size_t(target)));
+    commit_pair(c, item, key, s);
+  }
+  bar.finish();
+}
+
+// One hand x object pair: its committed state (else the resume set's), topped up to its target; its progress and
+// survivors appended to `res`.
+void build_pair(const BuildContext& c, const LoadedHand& h, const std::string& hand, const std::string& object,
+                GraspsStageResult& res) {
+  const GraspsStageOptions& opt = c.opt;
+  const int target = opt.hand_target.count(hand) ? opt.hand_target.at(hand) : opt.target;
+  const std::string item = hand + "." + object;
+  nlohmann::json key = {{"hand", hand_key(c.data_dir, hand)}, {"object", object_key(c.data_dir, object)},
+                        {"synth", c.synth_key}, {"synth_version", synth::kSynthVersion},
+                        {"simulator_version", eval::kSimulatorVersion}, {"seed", opt.seed}, {"round", opt.round}};
+  PairState s = load_state(c.cache, item, key);
+  PairProgress p;
+  p.hand = hand, p.object = object;
+  p.key = key;
+  try {
+    p.resumed = s.rounds == 0 && resume_state(c.resume, hand, object, key, s);
+  } catch (const nlohmann::json::exception& e) {
+    fail_input(opt.resume_from.string(), "manifest entry of pair " + item + " is malformed: " + e.what());
+  }
+  if (p.resumed) commit_pair(c, item, key, s);
+  if (!opt.cached_only && int(s.survivors.size()) < target && s.candidates < opt.max_candidates) {
+    p.ran = true;
+    run_rounds(c, h, object, item, key, target, s);
+  }
+  p.rounds = s.rounds, p.candidates = s.candidates, p.attempts = s.attempts, p.survivors = int(s.survivors.size());
+  p.synth_cpu = s.synth_cpu, p.filter_cpu = s.filter_cpu;
+  p.carried_from = s.carried_from;
+  res.pairs.push_back(p);
+  res.survivors.insert(res.survivors.end(), s.survivors.begin(), s.survivors.end());
+}
+
+// A json value as its text (nlohmann prints numbers so that they read back the same).
+template <class IO, class J>
+void json_field(IO& io, J& j) {
+  if constexpr (std::is_const_v<J>) {
+    io.str(j.dump());
+  } else {
+    std::string text;
+    io.str(text);
+    j = nlohmann::json::parse(text);
+  }
+}
+
+// A PairProgress's fields for the gather to rank 0 (dist::gather_items); a new field must be added here.
+template <class IO, class P>
+void pair_fields(IO& io, P& p) {
+  io.str(p.hand), io.str(p.object), io.raw(p.rounds), io.raw(p.candidates), io.raw(p.attempts), io.raw(p.survivors);
+  io.raw(p.synth_cpu), io.raw(p.filter_cpu), io.raw(p.ran), io.raw(p.resumed);
+  json_field(io, p.key), json_field(io, p.carried_from);
+}
+
 }  // namespace
 
 GraspsStageResult run_grasps_stage(const fs::path& cache_root, const fs::path& data_dir, const GraspsStageOptions& opt) {
@@ -247,75 +382,25 @@ GraspsStageResult run_grasps_stage(const fs::path& cache_root, const fs::path& d
   std::vector<std::string> hands = opt.hands.empty() ? hand_split().seen : opt.hands;
   std::vector<std::string> objects = opt.objects.empty() ? default_objects(data_dir, opt.split) : opt.objects;
   StageCache cache(cache_root, "grasps", kStageVersion);
-  const nlohmann::json synth_key = synth::options_json(opt.synth);
-  GraspsStageResult res;
   grasps::GraspSet resume;
   if (!opt.resume_from.empty() && fs::exists(opt.resume_from)) resume = grasps::read_grasp_set(opt.resume_from);
-  std::map<std::string, LoadedHand> loaded;
+  const BuildContext c{cache_root, data_dir, opt, cache, resume, synth::options_json(opt.synth)};
+  std::map<std::string, LoadedHand> loaded;  // every hand, so that a bad one stops the run before any work
   for (const auto& hand : hands) loaded.emplace(hand, load_hand(data_dir, hand));
-  // Object-major, so that an interrupted run has touched every hand.
-  for (const auto& object : objects) {
-    for (const auto& hand : hands) {
-      const int target = opt.hand_target.count(hand) ? opt.hand_target.at(hand) : opt.target;
-      const LoadedHand& h = loaded.at(hand);
-      const std::string item = hand + "." + object;
-      nlohmann::json key = {{"hand", hand_key(data_dir, hand)}, {"object", object_key(data_dir, object)},
-                            {"synth", synth_key}, {"synth_version", synth::kSynthVersion},
-                            {"simulator_version", eval::kSimulatorVersion}, {"seed", opt.seed}, {"round", opt.round}};
-      PairState s = load_state(cache, item, key);
-      PairProgress p;
-      p.hand = hand, p.object = object;
-      p.key = key;
-      auto commit = [&] {
-        grasps::GraspSetManifest m;
-        m.generator = "funco grasps", m.generator_version = std::to_string(kStageVersion), m.seeds = {opt.seed};
-        m.extra = {{"item", item}};
-        write_grasp_set(cache.path(item, ".fgs"), s.survivors, m);
-        write_file_atomic(cache.path(item, ".json"), state_json(s).dump(1));
-        cache.commit(item, key, {cache.path(item, ".fgs"), cache.path(item, ".json")});
-      };
-      bool resumed = false;
-      try {
-        resumed = s.rounds == 0 && resume_state(resume, hand, object, key, s);
-      } catch (const nlohmann::json::exception& e) {
-        fail_input(opt.resume_from.string(), "manifest entry of pair " + item + " is malformed: " + e.what());
-      }
-      if (resumed) {
-        p.resumed = true;
-        commit();
-      }
-      if (!opt.cached_only && int(s.survivors.size()) < target && s.candidates < opt.max_candidates) {
-        p.ran = true;
-        auto model = object_model(cache_root, data_dir, object);
-        synth::GraspSynthesizer synthesizer(h.model, h.functional, model, synth_options(opt));
-        Progress bar(hand + "/" + object + " grasps", size_t(target));
-        bar.resume(std::min<size_t>(s.survivors.size(), size_t(target)));
-        while (int(s.survivors.size()) < target && s.candidates < opt.max_candidates) {
-          const uint64_t round_seed = hash64(item + "|" + std::to_string(opt.seed) + "|" + std::to_string(s.rounds));
-          synth::SynthStats st;
-          auto cands = synthesizer.generate(opt.round, round_seed, &st);
-          s.synth_cpu += st.cpu_seconds;
-          s.attempts += st.attempts;
-          s.candidates += opt.round;  // a round counts in full, even when synthesis rejected some attempts
-          ++s.rounds;
-          std::vector<eval::SimResult> sims;
-          auto kept = cands.empty() ? cands : filter_grasps(cache_root, data_dir, cands, item, opt.jobs, &sims);
-          for (auto& r : sims) s.filter_cpu += r.cpu_seconds;
-          const size_t before = s.survivors.size();
-          s.survivors.insert(s.survivors.end(), kept.begin(), kept.end());
-          bar.tick(std::min<size_t>(s.survivors.size(), size_t(target)) - std::min<size_t>(before, size_t(target)));
-          commit();  // after every round: an interruption loses at most one round
-        }
-        bar.finish();
-      }
-      p.rounds = s.rounds, p.candidates = s.candidates, p.attempts = s.attempts, p.survivors = int(s.survivors.size());
-      p.synth_cpu = s.synth_cpu, p.filter_cpu = s.filter_cpu;
-      p.carried_from = s.carried_from;
-      res.pairs.push_back(p);
-      res.survivors.insert(res.survivors.end(), s.survivors.begin(), s.survivors.end());
-    }
+  // Object-major, so that an interrupted run has touched every hand. Under mpirun each rank builds its contiguous
+  // share of the pairs; each pair depends on its own key and seeds alone, so the shares are the one-process pairs.
+  const int64_t n = int64_t(hands.size() * objects.size());
+  const auto [a, b] = dist::shard(n, dist::rank(), dist::size());
+  GraspsStageResult mine;
+  for (int64_t k = a; k < b; ++k) {
+    const std::string& hand = hands[size_t(k) % hands.size()];
+    build_pair(c, loaded.at(hand), hand, objects[size_t(k) / hands.size()], mine);
   }
-  return res;
+  if (dist::size() == 1) return mine;
+  GraspsStageResult all;
+  all.pairs = dist::gather_items(mine.pairs, [](auto& io, auto& p) { pair_fields(io, p); });
+  all.survivors = gather_records(mine.survivors);
+  return all;
 }
 
 nlohmann::json pairs_json(const GraspsStageResult& res) {

@@ -54,6 +54,9 @@ struct GraspsStageResult {
   std::vector<grasps::GraspRecord> survivors;  // every pair's survivors, pair by pair
 };
 
+// Under mpirun (docs/scaling.md) every rank calls it: the pairs are split over the ranks (dist::shard of the
+// object-major pair list), each rank builds and commits its own pairs to its cache, and rank 0 gets the whole
+// result, the one-process one; the other ranks get an empty result.
 GraspsStageResult run_grasps_stage(const std::filesystem::path& cache_root, const std::filesystem::path& data_dir,
                                    const GraspsStageOptions& opt);
 
@@ -78,11 +81,12 @@ struct RobustMargin {
 };
 
 // Survivors of the filter-mode simulation, in input order; `results` (optional) gets every result of the records as
-// they are (the margin's trials run only on their survivors).
+// they are (the margin's trials run only on their survivors). first_record: records[k] is record first_record + k
+// of a larger list (an mpirun rank's share), in error messages and the margin's wrist directions alike.
 std::vector<grasps::GraspRecord> filter_grasps(const std::filesystem::path& cache_root, const std::filesystem::path& data_dir,
                                                const std::vector<grasps::GraspRecord>& records, const std::string& where,
                                                int jobs, std::vector<eval::SimResult>* results = nullptr,
-                                               const RobustMargin& margin = {});
+                                               const RobustMargin& margin = {}, size_t first_record = 0);
 
 // `funco grasps --filter`: the records of `file` (only `hands` / `objects` when given) through filter_grasps, one
 // hand x object pair at a time in order of first appearance (each pair's survivors in file order), written to `out`
@@ -91,7 +95,8 @@ std::vector<grasps::GraspRecord> filter_grasps(const std::filesystem::path& cach
 // of hours (`make grasps-robust`) can be stopped and continued, on another machine too. When `file` is a set this
 // stage wrote, the .fgs output keeps its per-pair counters (`stage_pairs`, survivors recounted), so that after a
 // simulator change `grasps --build --resume-from OUT` tops the re-filtered pairs up (`make grasps-refilter`).
-// Returns the summary.
+// Returns the summary. Under mpirun (docs/scaling.md) every rank calls it: each pair's records are split over the
+// ranks, rank 0 alone reads and writes the partial file and `out` and returns the summary; the others return null.
 nlohmann::json filter_grasp_file(const std::filesystem::path& cache_root, const std::filesystem::path& data_dir,
                                  const std::filesystem::path& file, const std::vector<std::string>& hands,
                                  const std::vector<std::string>& objects, const RobustMargin& margin,

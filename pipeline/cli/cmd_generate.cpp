@@ -13,7 +13,6 @@
 #include "datasets/hand/hand_registry.hpp"
 #include "datasets/object/split.hpp"
 #include "pipeline/core/io.hpp"
-#include "pipeline/core/progress.hpp"
 #include "models/funco/diffusion.hpp"
 #include "models/funco/generator.hpp"
 #include "models/funco/object_input.hpp"
@@ -21,6 +20,7 @@
 #include "pipeline/cli/command.hpp"
 #include "pipeline/core/format.hpp"
 #include "pipeline/core/error.hpp"
+#include "pipeline/dist/distributed.hpp"
 #include "stages/generate.hpp"
 #include "training/optim.hpp"
 #include "stages/grasp_files.hpp"
@@ -28,39 +28,26 @@
 namespace funco::cli {
 namespace {
 
-// Every hand x object pair of a sweep (--hands / --objects or --split): one file, records in pair order.
+// Every hand x object pair of a sweep (--hands / --objects or --split): one file, records in pair order. Under
+// mpirun the pairs are split over the ranks (run_generate_sweep); rank 0 writes --out and reports.
 void generate_sweep(const Globals& g, GenerateOptions o, std::vector<std::string> hands, std::vector<std::string> objects,
                     const std::string& split, const std::string& method, const std::string& out) {
   if (out.empty()) throw InputError("generate --hands: --out FILE is required");
-  const auto data = g.data_dir();
+  const auto data = objects.empty() ? g.data_dir() : g.optional_data_dir();  // the split needs the data folder
   if (hands.size() == 1 && hands[0] == "all") hands = registered_hands();
   if (objects.empty())
     for (const auto& e : object::read_split(data))
       if (e.present && e.split == split) objects.push_back(e.name);
   if (objects.empty()) throw InputError("generate: no present object in split '" + split + "'");
-  std::vector<grasps::GraspRecord> all;
-  model::GenerateTiming t{0, 0, 0};
-  Progress bar("generate", hands.size() * objects.size());
-  const uint64_t seed = o.seed;
-  GenerateSession session(g.cache_dir(), data, o.ckpt, o.jobs);
-  for (const auto& hand : hands)
-    for (const auto& object : objects) {
-      o.hand = hand, o.object = object, o.out.clear();
-      o.seed = hash64(hand + "|" + object + "|" + std::to_string(seed));  // a pair's seed: the base seed and the pair only
-      GenerateResult r = session.run(o);
-      for (auto& rec : r.grasps) {
-        if (!method.empty()) rec.method = method + method_suffix(o);
-        all.push_back(std::move(rec));
-      }
-      t.encode += r.timing.encode, t.diffusion += r.timing.diffusion, t.ik += r.timing.ik;
-      bar.tick();
-    }
-  bar.finish();
-  write_hand_grasps(out, all, g.optional_data_dir());
-  const double n = std::max<double>(1, double(all.size()));
-  nlohmann::json j = {{"grasps", all.size()}, {"hands", hands}, {"objects", objects}, {"out", out},
+  o.jobs = dist::threads_per_rank(g.jobs);
+  const GenerateSweepResult r = run_generate_sweep(g.cache_dir(), data, o, hands, objects, method);
+  if (!dist::is_root()) return;
+  write_hand_grasps(out, r.grasps, g.optional_data_dir());
+  const model::GenerateTiming& t = r.timing;
+  const double n = std::max<double>(1, double(r.grasps.size()));
+  nlohmann::json j = {{"grasps", r.grasps.size()}, {"hands", hands}, {"objects", objects}, {"out", out},
                       {"per_grasp_s", {{"encode", t.encode / n}, {"diffusion", t.diffusion / n}, {"ik", t.ik / n}}}};
-  emit(g, j, strprintf("%zu grasps (%zu hands x %zu objects) -> %s; per grasp %.4f s\n", all.size(), hands.size(),
+  emit(g, j, strprintf("%zu grasps (%zu hands x %zu objects) -> %s; per grasp %.4f s\n", r.grasps.size(), hands.size(),
                        objects.size(), out.c_str(), (t.encode + t.diffusion + t.ik) / n));
 }
 
@@ -98,6 +85,7 @@ Registrar gen_cmd("generate", "generate grasps: --hand H --object O|--cloud FILE
     o.cloud = cloud, o.ckpt = ckpt.empty() ? default_model_checkpoint() : std::filesystem::path(ckpt), o.out = out, o.jobs = g.jobs;
     if (!hands.empty()) return generate_sweep(g, o, hands, objects, split, method, out);
     if (o.hand.empty()) throw InputError("generate: give --hand (one hand) or --hands (a sweep)");
+    if (dist::size() > 1) throw InputError("generate --hand: runs in one process; under mpirun give a sweep (--hands)");
     GenerateResult r = run_generate_stage(g.cache_dir(), g.optional_data_dir(), o);
     nlohmann::json j = r.to_json();
     j["hand"] = o.hand;

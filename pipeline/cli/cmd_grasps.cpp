@@ -4,6 +4,8 @@
 //   --filter FILE --out F: filter any grasp file (e.g. a D(R,O) cmap_dataset.pt) with the simulator;
 //            --robust-wrist M keeps only grasps that also hold with the wrist moved M metres (resumable);
 //   --stats [--file F]: per hand, split and object counts and diversity (default: the committed set).
+// Under mpirun (docs/scaling.md) --build splits the pairs and --filter each pair's grasps over the ranks; rank 0
+// writes --out. The other modes run in one process.
 #include <cstdio>
 #include <sstream>
 
@@ -11,6 +13,7 @@
 #include "pipeline/cli/command.hpp"
 #include "datasets/hand/hand_registry.hpp"
 #include "pipeline/core/error.hpp"
+#include "pipeline/dist/distributed.hpp"
 #include "stages/grasps.hpp"
 #include "stages/grasp_files.hpp"
 
@@ -62,7 +65,9 @@ Registrar grasps_cmd("grasps", "training grasp set: synthesise + filter (--build
       throw InputError("grasps: give exactly one of --build, --candidates N, --filter FILE, --merge FILES, --stats");
     if (opt.hands.size() == 1 && opt.hands[0] == "all") opt.hands = registered_hands();
     if (margin.wrist_m > 0 && filter_file.empty()) throw InputError("grasps: --robust-wrist needs --filter FILE");
-    opt.jobs = g.jobs;
+    if (dist::size() > 1 && !build && filter_file.empty())
+      throw InputError("grasps: runs in one process but with --build or --filter; under mpirun give one of them");
+    opt.jobs = dist::threads_per_rank(g.jobs);  // under mpirun: the machine's cores shared by its ranks
     if (stats) {
       std::filesystem::path f = file.empty() ? default_grasp_set() : std::filesystem::path(file);
       auto records = read_hand_grasps(f, g.optional_data_dir());
@@ -103,7 +108,8 @@ Registrar grasps_cmd("grasps", "training grasp set: synthesise + filter (--build
     }
     if (!filter_file.empty()) {
       if (out.empty()) throw InputError("grasps --filter: --out FILE is required");
-      auto j = filter_grasp_file(g.cache_dir(), g.optional_data_dir(), filter_file, opt.hands, opt.objects, margin, out, g.jobs);
+      auto j = filter_grasp_file(g.cache_dir(), g.optional_data_dir(), filter_file, opt.hands, opt.objects, margin, out, opt.jobs);
+      if (!dist::is_root()) return;  // rank 0 wrote --out and reports
       emit(g, j, j["survivors"].dump() + " of " + j["grasps"].dump() + " grasps survive the filter -> " + out + "\n");
       return;
     }
@@ -118,7 +124,8 @@ Registrar grasps_cmd("grasps", "training grasp set: synthesise + filter (--build
     }
     // Continue from the set being rebuilt (e.g. the committed one in a fresh clone) unless told otherwise.
     if (opt.resume_from.empty() && !no_resume && std::filesystem::path(out).extension() == ".fgs") opt.resume_from = out;
-    auto res = run_grasps_stage(g.cache_dir(), g.data_dir(), opt);
+    auto res = run_grasps_stage(g.cache_dir(), opt.objects.empty() ? g.data_dir() : g.optional_data_dir(), opt);
+    if (!dist::is_root()) return;  // rank 0 gathered every pair: it alone writes --out and reports
     double synth_cpu = 0, filter_cpu = 0;
     int candidates = 0;
     for (auto& p : res.pairs) synth_cpu += p.synth_cpu, filter_cpu += p.filter_cpu, candidates += p.candidates;

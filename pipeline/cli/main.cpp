@@ -39,7 +39,13 @@ void emit(const Globals& g, const nlohmann::json& result, const std::string& tex
 namespace {
 
 // The sub-commands that run as one job over several mpirun ranks (docs/scaling.md); any other is refused there.
-bool runs_distributed(const std::string& name) { return name == "train" || name == "bench" || name == "eval"; }
+// Their modes that run in one process refuse by themselves (eval --demo, bench other than train, generate --hand,
+// grasps other than --build and --filter).
+bool runs_distributed(const std::string& name) {
+  for (const char* n : {"train", "bench", "eval", "generate", "grasps"})
+    if (name == n) return true;
+  return false;
+}
 
 // Under mpirun an error on one rank would leave the others waiting for it: every rank ends with the same code.
 int finish(int code) {
@@ -93,7 +99,7 @@ int main(int argc, char** argv) {
         auto c = std::find_if(list.begin(), list.end(), [&](auto& e) { return e.name == a; });
         if (c == list.end()) continue;
         if (!runs_distributed(a))
-          throw funco::InputError(a + ": runs in one process; of the sub-commands only train, bench and eval run under mpirun");
+          throw funco::InputError(a + ": runs in one process; of the sub-commands only train, bench, eval, generate and grasps run under mpirun");
         break;
       }
     app.parse(argc, argv);

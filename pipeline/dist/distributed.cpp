@@ -121,6 +121,14 @@ void broadcast(void* data, size_t bytes, int root) {
 #endif
 }
 
+void broadcast(std::string& s, int root) {
+  if (g_size <= 1) return;
+  uint64_t n = s.size();
+  broadcast(&n, sizeof n, root);
+  s.resize(size_t(n));
+  broadcast(s.data(), s.size(), root);
+}
+
 void barrier() {
   if (g_size <= 1) return;
 #ifdef FUNCO_HAVE_MPI

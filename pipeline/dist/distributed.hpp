@@ -31,6 +31,8 @@ void allreduce_sum(float* data, size_t n);
 void allreduce_sum(double* data, size_t n);
 // Rank root's bytes to every rank.
 void broadcast(void* data, size_t bytes, int root = 0);
+// Rank root's string to every rank (its size first).
+void broadcast(std::string& s, int root = 0);
 void barrier();
 // Every rank's bytes to rank root, in rank order (rank r's string at [r]); an empty vector on the other ranks.
 // One process: {mine}. The total must stay under 2 GiB (MPI counts are int); more is an error.
