@@ -1,13 +1,16 @@
 // pipeline/dist: the shards against a count of items per rank done one by one, and (run under mpirun by
-// ctest's dist.mpi_2ranks, or alone as rank 0 of 1) the sum and broadcast against closed forms in the rank.
+// ctest's dist.mpi_2ranks, or alone as rank 0 of 1) the sum, broadcast and gathers against closed forms in the rank.
 #include <gtest/gtest.h>
 
 #include <algorithm>
 #include <cstdio>
 #include <cstdlib>
+#include <optional>
+#include <string>
 #include <vector>
 
 #include "pipeline/dist/distributed.hpp"
+#include "pipeline/dist/pack.hpp"
 
 using namespace funco;
 
@@ -86,4 +89,57 @@ TEST(Distributed, GatherBringsEveryRanksBytesToRootInRankOrder) {
     if (k == n - 1) want.push_back('\0'), want += "tail";
     EXPECT_EQ(all[size_t(k)], want) << "rank " << k;
   }
+}
+
+namespace {
+
+struct Item {
+  std::string name;
+  double x = 0;
+  std::optional<int64_t> seed;
+  std::vector<double> v;
+};
+template <class IO, class R>
+void item_fields(IO& io, R& r) {
+  io.str(r.name), io.raw(r.x), io.opt(r.seed), io.vec(r.v);
+}
+
+}  // namespace
+
+// Rank k packs k items (rank 0 none under mpirun: an empty share); rank 0 unpacks all of them, exactly and in rank
+// order. Bytes that end inside an item are an error, not a short item.
+TEST(Distributed, GatherItemsPacksEveryFieldExactlyInRankOrder) {
+  const int r = dist::rank(), n = dist::size();
+  auto item = [](int k, int i) {
+    Item it{"r" + std::to_string(k) + "." + std::to_string(i), 0.1 * k + 1e-17 * i, std::nullopt, {}};
+    if (i % 2) it.seed = -int64_t(k) - (int64_t(1) << 40);
+    for (int j = 0; j < i; ++j) it.v.push_back(1.0 / (3 + j));
+    return it;
+  };
+  const int count = n > 1 ? r : 3;
+  std::vector<Item> mine;
+  for (int i = 0; i < count; ++i) mine.push_back(item(r, i));
+  auto all = dist::gather_items(mine, [](auto& io, auto& it) { item_fields(io, it); });
+  if (r != 0) {
+    EXPECT_TRUE(all.empty());
+    return;
+  }
+  size_t at = 0;
+  for (int k = 0; k < n; ++k)
+    for (int i = 0; i < (n > 1 ? k : 3); ++i, ++at) {
+      ASSERT_LT(at, all.size());
+      const Item want = item(k, i);
+      EXPECT_EQ(all[at].name, want.name);
+      EXPECT_EQ(all[at].x, want.x);
+      EXPECT_EQ(all[at].seed, want.seed);
+      EXPECT_EQ(all[at].v, want.v);
+    }
+  EXPECT_EQ(at, all.size());
+
+  dist::Packer p;
+  item_fields(p, static_cast<const Item&>(item(1, 3)));
+  const std::string cut = p.bytes.substr(0, p.bytes.size() - 1);
+  dist::Unpacker u{cut};
+  Item back;
+  EXPECT_THROW(item_fields(u, back), std::runtime_error);
 }

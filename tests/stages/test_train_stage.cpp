@@ -7,7 +7,6 @@
 #include <random>
 #include <sstream>
 
-#include <sys/wait.h>
 
 #include "datasets/grasps/text_io.hpp"
 #include "datasets/hand/hand_registry.hpp"
@@ -159,44 +158,13 @@ std::pair<double, double> weight_differences(const fs::path& a, const fs::path& 
   return {std::sqrt(d2 / std::max(n2, 1e-30)), worst};
 }
 
-int run_shell(const std::string& cmd) {
-  const int rc = std::system(cmd.c_str());
-  return WIFEXITED(rc) ? WEXITSTATUS(rc) : 128;
-}
-
-}  // namespace
-
-// Data-parallel training (docs/scaling.md): two ranks under mpirun (their own cache, filled by rank 0 first) train
-// the tiny config on shards of the same global batch of 3 grasps (2 + 1) as one process: one epoch, then a resume
-// from last.ckpt for the second; losses, validation losses (held-out shape+box grasps) and weights agree within
-// 1e-5 relative, the weights within 1e-4 (see below), and --keep-epochs kept epoch 1. An error on the ranks ends the job with a message and exit 2.
-TEST(TrainStage, TwoMpiRanksMatchOneProcess) {
-  if (run_shell("command -v mpirun >/dev/null 2>&1") != 0) GTEST_SKIP() << "mpirun not found (apt-get install openmpi-bin): skipped";
-  fs::path dir = make_temp_dir("train_mpi");
-  write_parametric_grasps(dir / "a.csv", 10, 3);
-  TrainOptions o;
-  o.config = "tiny", o.grasps = dir / "a.csv", o.out = dir / "one", o.epochs = 2, o.steps_per_epoch = 3, o.batch = 3;
-  o.jobs = 1, o.val_objects = {"shape+box"};
-  TrainResult one = run_train_stage(dir / "cache", {}, o);
-  ASSERT_EQ(one.history.size(), 2u);
-  EXPECT_EQ(one.val_grasps, 5);
-  ASSERT_TRUE(std::isfinite(one.history[1].val_loss));
-
-  const std::string mpirun = "mpirun --oversubscribe --allow-run-as-root -np 2 " + std::string(FUNCO_EXE) + " --cache " +
-                             (dir / "cache2").string() + " --jobs 1 train --config tiny --grasps " + (dir / "a.csv").string() +
-                             " --out " + (dir / "two").string() + " --steps-per-epoch 3 --batch 3 --val-objects shape+box";
-  const std::string log = (dir / "mpirun.log").string();
-  ASSERT_EQ(run_shell(mpirun + " --epochs 1 --keep-epochs >" + log + " 2>&1"), 0) << funco::read_file(log);
-  EXPECT_TRUE(fs::exists(dir / "two" / "epoch_001.ckpt"));
-  ASSERT_EQ(run_shell(mpirun + " --epochs 2 --json >" + log + " 2>&1"), 0) << funco::read_file(log);
-  const std::string out = funco::read_file(log);
-  EXPECT_NE(out.find("\"start_epoch\":1"), std::string::npos) << out;  // resumed, and printed once (rank 0)
-  EXPECT_EQ(out.find("\"start_epoch\":1"), out.rfind("\"start_epoch\":1")) << out;
-
-  auto a = loss_rows(dir / "one" / "loss.csv"), b = loss_rows(dir / "two" / "loss.csv");
-  ASSERT_EQ(a.size(), 2u);
-  ASSERT_EQ(b.size(), 2u);
-  for (size_t e = 0; e < 2; ++e) {
+// Two run directories of the same training, one process and 2 ranks: every loss of loss.csv within 1e-5
+// relative, the last weights within 1e-4 relative L2.
+void expect_same_run(const fs::path& one, const fs::path& two, size_t epochs) {
+  auto a = loss_rows(one / "loss.csv"), b = loss_rows(two / "loss.csv");
+  ASSERT_EQ(a.size(), epochs);
+  ASSERT_EQ(b.size(), epochs);
+  for (size_t e = 0; e < epochs; ++e) {
     ASSERT_EQ(a[e].size(), b[e].size());
     for (size_t c = 0; c < a[e].size(); ++c) {
       if (std::isnan(a[e][c])) {
@@ -207,17 +175,77 @@ TEST(TrainStage, TwoMpiRanksMatchOneProcess) {
     }
   }
   std::string where;
-  const auto [rel, worst] = weight_differences(dir / "one" / "last.ckpt", dir / "two" / "last.ckpt", where);
+  const auto [rel, worst] = weight_differences(one / "last.ckpt", two / "last.ckpt", where);
   // Not 1e-5: Adam divides each gradient by its own running RMS, so a gradient that is zero up to rounding (the
   // attention biases a softmax is invariant to, e.g. unit.1.nn_bias.bias) turns float-order noise into steps of
   // up to lr; measured 2.4e-5 relative (largest element 3e-4) after 6 steps, while every loss agrees within 1e-5.
   EXPECT_LT(rel, 1e-4) << "largest difference " << worst << " in " << where;
   std::printf("weights: relative L2 difference %.3g, largest %.3g (%s)\n", rel, worst, where.c_str());
+}
 
-  const int rc = run_shell("mpirun --oversubscribe --allow-run-as-root -np 2 " + std::string(FUNCO_EXE) + " --cache " +
+// The tiny config on 10 parametric grasps (dir/a.csv, seeded), global batch 3 (shards of 2 + 1 on 2 ranks), 3 steps
+// an epoch, shape+box held out, one thread; and the same as `funco` options after the global ones.
+TrainOptions tiny_batch3(const fs::path& dir, uint64_t seed) {
+  write_parametric_grasps(dir / "a.csv", 10, seed);
+  TrainOptions o;
+  o.config = "tiny", o.grasps = dir / "a.csv", o.steps_per_epoch = 3, o.batch = 3, o.jobs = 1, o.val_objects = {"shape+box"};
+  return o;
+}
+std::string tiny_batch3_cli(const fs::path& dir) {
+  return " --jobs 1 train --config tiny --grasps " + (dir / "a.csv").string() +
+         " --steps-per-epoch 3 --batch 3 --val-objects shape+box";
+}
+
+}  // namespace
+
+// Data-parallel training (docs/scaling.md): two ranks under mpirun (their own cache, filled by rank 0 first) train
+// the tiny config on shards of the same global batch of 3 grasps (2 + 1) as one process: one epoch, then a resume
+// from last.ckpt for the second; losses, validation losses (held-out shape+box grasps) and weights agree within
+// 1e-5 relative, the weights within 1e-4 (see below), and --keep-epochs kept epoch 1. An error on the ranks ends the job with a message and exit 2.
+TEST(TrainStage, TwoMpiRanksMatchOneProcess) {
+  FUNCO_REQUIRE_MPIRUN();
+  fs::path dir = make_temp_dir("train_mpi");
+  TrainOptions o = tiny_batch3(dir, 3);
+  o.out = dir / "one", o.epochs = 2;
+  TrainResult one = run_train_stage(dir / "cache", {}, o);
+  ASSERT_EQ(one.history.size(), 2u);
+  EXPECT_EQ(one.val_grasps, 5);
+  ASSERT_TRUE(std::isfinite(one.history[1].val_loss));
+
+  const std::string mpirun = test::mpirun_2() + FUNCO_EXE + " --cache " + (dir / "cache2").string() + tiny_batch3_cli(dir) +
+                             " --out " + (dir / "two").string();
+  const std::string log = (dir / "mpirun.log").string();
+  ASSERT_EQ(test::run_shell(mpirun + " --epochs 1 --keep-epochs >" + log + " 2>&1"), 0) << funco::read_file(log);
+  EXPECT_TRUE(fs::exists(dir / "two" / "epoch_001.ckpt"));
+  ASSERT_EQ(test::run_shell(mpirun + " --epochs 2 --json >" + log + " 2>&1"), 0) << funco::read_file(log);
+  const std::string out = funco::read_file(log);
+  EXPECT_NE(out.find("\"start_epoch\":1"), std::string::npos) << out;  // resumed, and printed once (rank 0)
+  EXPECT_EQ(out.find("\"start_epoch\":1"), out.rfind("\"start_epoch\":1")) << out;
+
+  expect_same_run(dir / "one", dir / "two", 2);
+
+  const int rc = test::run_shell(test::mpirun_2() + FUNCO_EXE + " --cache " +
                            (dir / "cache2").string() + " train --config tiny --grasps " + (dir / "missing.csv").string() +
                            " --out " + (dir / "bad").string() + " >" + log + " 2>&1");
   EXPECT_EQ(rc, 2) << funco::read_file(log);
   EXPECT_NE(funco::read_file(log).find("missing.csv"), std::string::npos) << funco::read_file(log);
   EXPECT_FALSE(fs::exists(dir / "bad" / "last.ckpt"));
+}
+
+// --init under mpirun: rank 0 reads the checkpoint and broadcasts its weights (fresh optimiser), so 2 ranks
+// warm-started from a trained checkpoint train as one process does from it (losses 1e-5, weights 1e-4).
+TEST(TrainStage, TwoMpiRanksInitMatchOneProcess) {
+  FUNCO_REQUIRE_MPIRUN();
+  fs::path dir = make_temp_dir("train_mpi_init");
+  TrainOptions o = tiny_batch3(dir, 4);
+  o.out = dir / "start", o.epochs = 1;
+  run_train_stage(dir / "cache", {}, o);  // the checkpoint to start from: weights away from the seeded initial ones
+  o.init = dir / "start" / "last.ckpt", o.out = dir / "one";
+  run_train_stage(dir / "cache", {}, o);
+  const std::string log = (dir / "mpirun.log").string();
+  ASSERT_EQ(test::run_shell(test::mpirun_2() + FUNCO_EXE + " --cache " + (dir / "cache2").string() + tiny_batch3_cli(dir) +
+                            " --init " + o.init.string() + " --out " + (dir / "two").string() + " --epochs 1 >" + log + " 2>&1"),
+            0)
+      << funco::read_file(log);
+  expect_same_run(dir / "one", dir / "two", 1);
 }

@@ -1,8 +1,10 @@
 #include "tests/support/support.hpp"
 
 #include <sys/resource.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
+#include <cstdlib>
 #include <fstream>
 
 #include "pipeline/core/paths.hpp"
@@ -15,6 +17,16 @@ std::filesystem::path data_dir() {
     return std::filesystem::is_directory(d) ? d : std::filesystem::path();
   }();
   return dir;
+}
+
+int run_shell(const std::string& cmd) {
+  const int rc = std::system(cmd.c_str());
+  return WIFEXITED(rc) ? WEXITSTATUS(rc) : 128;
+}
+
+std::string mpirun_2() {
+  static const bool have = run_shell("command -v mpirun >/dev/null 2>&1") == 0;
+  return have ? "mpirun --oversubscribe --allow-run-as-root -np 2 " : "";
 }
 
 AddressSpaceLimit::AddressSpaceLimit(size_t headroom) {
