@@ -152,11 +152,10 @@ EvalStageResult run_eval_stage(const fs::path& cache_root, const fs::path& data_
     throw InputError(grasp_file.string() + ": wrist perturbation must be a finite distance >= 0");
   if (o.engines.empty()) throw InputError("eval: no engine given");
   for (auto& e : o.engines) eval::check_engine(e);
-  // The file is hashed before and after it is parsed: a file replaced in between would key the results of the
-  // one read under the hash of the other, and poison the cache.
-  const uint64_t file_hash = hash_file(grasp_file);
-  auto records = eval::perturb_wrists(read_hand_grasps(grasp_file, data_dir), o.perturb_wrist_m);
-  if (hash_file(grasp_file) != file_hash) throw InputError(grasp_file.string() + ": changed while it was being read");
+  // Keyed on the hash of the bytes parsed: a file replaced meanwhile cannot key its results under another's hash.
+  GraspFile file = read_grasp_file(grasp_file, data_dir);
+  const uint64_t file_hash = file.hash;
+  auto records = eval::perturb_wrists(std::move(file.records), o.perturb_wrist_m);
   if (records.empty()) throw InputError(grasp_file.string() + ": no grasps");
   // Key: everything the simulation depends on, cheap to compute before simulating.
   eval::SimOptions opt;

@@ -7,6 +7,7 @@
 #include "datasets/grasps/text_io.hpp"
 #include "datasets/hand/hand_registry.hpp"
 #include "pipeline/core/error.hpp"
+#include "pipeline/core/io.hpp"
 
 namespace funco {
 
@@ -50,9 +51,14 @@ void convert_to_hand_layout(std::vector<grasps::GraspRecord>& records, const std
 }
 
 std::vector<grasps::GraspRecord> read_hand_grasps(const std::filesystem::path& file, const std::filesystem::path& data_dir) {
-  std::vector<grasps::GraspRecord> records = grasps::read_grasps(file);
-  convert_to_hand_layout(records, data_dir, file.string());
-  return records;
+  return read_grasp_file(file, data_dir).records;
+}
+
+GraspFile read_grasp_file(const std::filesystem::path& file, const std::filesystem::path& data_dir) {
+  const std::string bytes = read_file(file);
+  GraspFile f{file, grasps::parse_grasps(bytes, file), hash64(bytes)};
+  convert_to_hand_layout(f.records, data_dir, file.string());
+  return f;
 }
 
 void write_hand_grasps(const std::filesystem::path& file, std::vector<grasps::GraspRecord> records,

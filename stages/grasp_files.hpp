@@ -3,6 +3,7 @@
 // cmap_dataset.pt) are converted with each hand's URDF (its root mount and mimic joints, HandModel::from_dro_q)
 // into the hand's root pose + internal joints, and a .pt is written back in D(R,O)'s layout the same way, so
 // D(R,O)'s own code reads it. The plain readers in datasets/grasps leave D(R,O) records as they are.
+#include <cstdint>
 #include <filesystem>
 #include <vector>
 
@@ -19,6 +20,15 @@ void to_dro_layout(grasps::GraspRecord& r, const HandModel& hand);
 void convert_to_hand_layout(std::vector<grasps::GraspRecord>& records, const std::filesystem::path& data_dir,
                             const std::string& where);
 std::vector<grasps::GraspRecord> read_hand_grasps(const std::filesystem::path& file, const std::filesystem::path& data_dir);
+
+// A grasp file read once: its records (converted as above) and the hash of the very bytes they were parsed from.
+// Stages key their caches on that hash: hashing the file a second time could hash a file replaced in between.
+struct GraspFile {
+  std::filesystem::path path;
+  std::vector<grasps::GraspRecord> records;
+  uint64_t hash = 0;
+};
+GraspFile read_grasp_file(const std::filesystem::path& file, const std::filesystem::path& data_dir);
 void write_hand_grasps(const std::filesystem::path& file, std::vector<grasps::GraspRecord> records,
                        const std::filesystem::path& data_dir);
 

@@ -89,14 +89,15 @@ nlohmann::json filter_grasp_file(const fs::path& cache_root, const fs::path& dat
   std::vector<std::string> order;  // "hand/object", first appearance
   std::map<std::string, std::vector<grasps::GraspRecord>> pairs;
   size_t selected = 0;
-  for (auto& r : read_hand_grasps(file, data_dir)) {
+  GraspFile input = read_grasp_file(file, data_dir);  // keyed on the bytes parsed, not on a second read
+  for (auto& r : input.records) {
     if (!listed(hands, r.hand) || !listed(objects, r.object)) continue;
     const std::string pair = r.hand + "/" + r.object;
     if (!pairs.count(pair)) order.push_back(pair);
     pairs[pair].push_back(std::move(r));
     ++selected;
   }
-  const nlohmann::json key = {{"input_hash", hex64(hash_file(file))}, {"hands", hands},
+  const nlohmann::json key = {{"input_hash", hex64(input.hash)}, {"hands", hands},
                               {"objects", objects}, {"robust_wrist_m", margin.wrist_m},
                               {"robust_trials", margin.wrist_m > 0 ? margin.trials : 0},
                               {"simulator", eval::kSimulatorVersion}};

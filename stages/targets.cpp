@@ -49,12 +49,18 @@ TargetSet load_target_set(const fs::path& path) {
 
 std::vector<TargetSet> run_targets_stage(const fs::path& cache_root, const fs::path& data_dir, const fs::path& grasp_file,
                                          const ObjectScaleFn& object_scale, bool force) {
-  std::vector<grasps::GraspRecord> records = read_hand_grasps(grasp_file, data_dir);
+  return run_targets_stage(cache_root, data_dir, read_grasp_file(grasp_file, data_dir), object_scale, force);
+}
+
+std::vector<TargetSet> run_targets_stage(const fs::path& cache_root, const fs::path& data_dir, const GraspFile& file,
+                                         const ObjectScaleFn& object_scale, bool force) {
+  const fs::path& grasp_file = file.path;
+  const std::vector<grasps::GraspRecord>& records = file.records;
   std::vector<std::string> hands;
   for (auto& r : records)
     if (std::find(hands.begin(), hands.end(), r.hand) == hands.end()) hands.push_back(r.hand);
   StageCache cache(cache_root, "targets", kStageVersion);
-  std::string file_hash = hex64(hash_file(grasp_file));
+  const std::string file_hash = hex64(file.hash);
   auto hand_tensors = run_hands_stage(cache_root, data_dir, hands, {}, 0);  // keys the targets on the hand build
   std::vector<TargetSet> out;
   for (size_t h = 0; h < hands.size(); ++h) {

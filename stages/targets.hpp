@@ -8,6 +8,7 @@
 
 #include "datasets/grasps/record.hpp"
 #include "models/hand/targets.hpp"
+#include "stages/grasp_files.hpp"
 
 namespace funco {
 
@@ -26,6 +27,9 @@ using ObjectScaleFn = std::function<double(const std::string& object)>;
 std::vector<TargetSet> run_targets_stage(const std::filesystem::path& cache_root, const std::filesystem::path& data_dir,
                                          const std::filesystem::path& grasp_file, const ObjectScaleFn& object_scale,
                                          bool force = false);
+// The same on a grasp file already read (read_grasp_file), keyed on the hash of the bytes it was parsed from.
+std::vector<TargetSet> run_targets_stage(const std::filesystem::path& cache_root, const std::filesystem::path& data_dir,
+                                         const GraspFile& file, const ObjectScaleFn& object_scale, bool force = false);
 
 // Round trip of the representation (DESIGN §6, §11) without a model: each of up to `max_grasps` targets
 // (evenly strided; 0 = all) → x0 against a reference drawn per grasp from `seed` → the generator's IK → a grasp

@@ -231,7 +231,9 @@ TrainResult run_train_stage(const fs::path& cache_root, const fs::path& data_dir
 
   // ---- frozen object encoder
   std::unique_ptr<nn::VqVae> vq;
-  const std::string grasps_hash = hex64(hash_file(opt.grasps));  // checked on resume, recorded in every checkpoint
+  // Read once: the targets come from the bytes whose hash is checked on resume and recorded in every checkpoint.
+  const GraspFile grasp_file = read_grasp_file(opt.grasps, data_dir);
+  const std::string grasps_hash = hex64(grasp_file.hash);
   std::unique_ptr<model::LoadedFunco> resumed, init;  // resumed: this run's last.ckpt; init: a warm start
   // A resume must match the whole config; a warm start only what the weights mean (the architecture and the
   // noise schedule), so it may change the learning rate, loss weights or batch.
@@ -279,7 +281,7 @@ TrainResult run_train_stage(const fs::path& cache_root, const fs::path& data_dir
     d.objects.push_back(std::make_unique<object::ObjectModel>(object_model(cache_root, data_dir, name)));  // cached or analytic
     return object_index[name] = int(d.objects.size() - 1);
   };
-  d.sets = run_targets_stage(cache_root, data_dir, opt.grasps, [&](const std::string& n) { return d.objects[size_t(load(n))]->scale; });
+  d.sets = run_targets_stage(cache_root, data_dir, grasp_file, [&](const std::string& n) { return d.objects[size_t(load(n))]->scale; });
   for (auto& s : d.sets)
     for (auto& on : s.objects) load(on);  // a cached target set never asked for the scales
   std::vector<std::string> names;

@@ -9,6 +9,7 @@
 
 #include "datasets/grasps/cmap.hpp"
 #include "datasets/grasps/grasp_set.hpp"
+#include "datasets/torch/pt.hpp"
 #include "pipeline/core/error.hpp"
 #include "pipeline/core/format.hpp"
 #include "pipeline/core/io.hpp"
@@ -345,13 +346,15 @@ void write_jsonl(const fs::path& path, const std::vector<GraspRecord>& records, 
 
 // ---------- dispatch ----------
 
-std::vector<GraspRecord> read_grasps(const fs::path& path) {
-  std::string ext = path.extension().string();
-  if (ext == ".csv") return read_csv(path);
-  if (ext == ".jsonl") return read_jsonl(path);
-  if (ext == ".fgs") return read_grasp_set(path).records;
-  if (ext == ".pt") return read_cmap_dataset(path).records;
-  fail_input(path.string(), "unknown grasp file type '" + ext + "' (expected .csv, .jsonl, .fgs or .pt)");
+std::vector<GraspRecord> read_grasps(const fs::path& path) { return parse_grasps(read_file(path), path); }
+
+std::vector<GraspRecord> parse_grasps(std::string_view bytes, const fs::path& path) {
+  const std::string ext = path.extension().string(), where = path.string();
+  if (ext == ".csv") return parse_csv(bytes, where);
+  if (ext == ".jsonl") return parse_jsonl(bytes, where);
+  if (ext == ".fgs") return decode_grasp_set(bytes, where).records;
+  if (ext == ".pt") return cmap_from_value(pt::load_bytes(bytes, where), where).records;
+  fail_input(where, "unknown grasp file type '" + ext + "' (expected .csv, .jsonl, .fgs or .pt)");
 }
 
 void write_grasps(const fs::path& path, const std::vector<GraspRecord>& records) {

@@ -27,6 +27,8 @@ std::vector<GraspRecord> parse_jsonl(std::string_view text, const std::string& w
 
 // Dispatch on the extension: .csv, .jsonl, .fgs (binary grasp set), .pt (D(R,O) cmap_dataset.pt).
 std::vector<GraspRecord> read_grasps(const std::filesystem::path& path);
+// The same on bytes already read from `path` (which gives the type and names the file in errors).
+std::vector<GraspRecord> parse_grasps(std::string_view bytes, const std::filesystem::path& path);
 void write_grasps(const std::filesystem::path& path, const std::vector<GraspRecord>& records);
 
 }  // namespace funco::grasps

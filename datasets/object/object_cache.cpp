@@ -31,16 +31,23 @@ json ObjectResult::to_json() const {
   return j;
 }
 
-json object_cache_key(const fs::path& mesh_path, const ObjectBuildOptions& o) {
-  return {{"mesh_hash", hex64(hash_file(mesh_path))}, {"resolution", o.sdf.resolution}, {"padding", o.sdf.padding},
+json object_cache_key(uint64_t mesh_hash, const ObjectBuildOptions& o) {
+  return {{"mesh_hash", hex64(mesh_hash)}, {"resolution", o.sdf.resolution}, {"padding", o.sdf.padding},
           {"samples", o.samples}, {"density", o.density}, {"check_points", o.check_points}, {"seed", o.seed}};
+}
+
+json object_cache_key(const fs::path& mesh_path, const ObjectBuildOptions& o) {
+  return object_cache_key(hash_file(mesh_path), o);
 }
 
 ObjectModel load_object(const fs::path& cache_root, const ObjectEntry& e, const ObjectBuildOptions& opt,
                                 bool* rebuilt) {
   if (!e.present) fail_input(e.mesh_path.string(), "mesh of object '" + e.name + "' is missing");
   StageCache cache(cache_root, "objects", kObjectsStageVersion);
-  const json key = object_cache_key(e.mesh_path, opt);
+  // Read once: the model is built from the very bytes the key hashes (a mesh replaced meanwhile cannot be cached
+  // under the other's hash).
+  const std::string mesh_bytes = read_file(e.mesh_path);
+  const json key = object_cache_key(hash64(mesh_bytes), opt);
   const fs::path blob = cache.path(e.name, ".bin");
   if (rebuilt) *rebuilt = false;
   if (cache.fresh(e.name, key)) {
@@ -52,7 +59,7 @@ ObjectModel load_object(const fs::path& cache_root, const ObjectEntry& e, const 
   }
   ObjectBuildOptions o = opt;
   o.sdf.jobs = 1;
-  ObjectModel m = build_object_model(e.name, load_mesh(e.mesh_path), o);
+  ObjectModel m = build_object_model(e.name, load_mesh(mesh_bytes, e.mesh_path), o);
   fs::create_directories(cache.dir());
   save_blob(blob, kBlobKind, kBlobVersion, m.serialize());
   cache.commit(e.name, key, {blob});

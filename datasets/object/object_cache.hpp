@@ -4,6 +4,7 @@
 // surface samples, SDF) and cache it per object with StageCache. Key = mesh file hash + build options +
 // stage version, so a rerun rebuilds only changed meshes; a corrupt or truncated cache file is detected
 // (manifest hash / blob checksum) and rebuilt. Missing meshes are reported by name and skipped.
+#include <cstdint>
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -35,6 +36,7 @@ struct ObjectResult {
 
 // Cache key of one object's mesh under the options.
 nlohmann::json object_cache_key(const std::filesystem::path& mesh_path, const ObjectBuildOptions& opt);
+nlohmann::json object_cache_key(uint64_t mesh_hash, const ObjectBuildOptions& opt);  // of the mesh file's bytes
 
 // Builds (or validates the cache of) every entry, in parallel over objects, with a progress bar.
 // Never throws for one bad object: its result has status "error" and the message.

@@ -38,18 +38,16 @@ struct KeyHash {
   size_t operator()(const std::array<double, 3>& k) const { return size_t(funco::hash64(k.data(), sizeof k)); }
 };
 
-}  // namespace
-
-TriMesh load_mesh(const std::filesystem::path& path, const MeshImport& opt) {
-  std::error_code ec;
-  if (!std::filesystem::is_regular_file(path, ec)) fail_input(path.string(), "mesh file not found");
+// Reads with read(importer, flags) -> aiScene* (a file or a buffer) and converts every triangle.
+template <class Read>
+TriMesh import_mesh(const std::filesystem::path& path, const MeshImport& opt, Read read) {
   Assimp::Importer importer;
   importer.SetPropertyBool(AI_CONFIG_IMPORT_COLLADA_IGNORE_UP_DIRECTION, true);  // URDF meshes are already z-up
   // assimp's join compares normals too, so an STL's corners (per-face normals) would stay apart: objects weld by
   // position below instead.
   const unsigned flags = aiProcess_Triangulate | aiProcess_PreTransformVertices |
                          (opt.weld_positions ? 0u : unsigned(aiProcess_JoinIdenticalVertices));
-  const aiScene* scene = importer.ReadFile(path.string(), flags);
+  const aiScene* scene = read(importer, flags);
   if (!scene || !scene->mRootNode) fail_input(path.string(), std::string("cannot read mesh: ") + importer.GetErrorString());
   TriMesh mesh;
   std::unordered_map<std::array<double, 3>, int, KeyHash> welded;
@@ -79,6 +77,21 @@ TriMesh load_mesh(const std::filesystem::path& path, const MeshImport& opt) {
   }
   if (mesh.triangles.empty()) fail_input(path.string(), "mesh holds no triangles");
   return mesh;
+}
+
+}  // namespace
+
+TriMesh load_mesh(const std::filesystem::path& path, const MeshImport& opt) {
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(path, ec)) fail_input(path.string(), "mesh file not found");
+  return import_mesh(path, opt, [&](Assimp::Importer& im, unsigned flags) { return im.ReadFile(path.string(), flags); });
+}
+
+TriMesh load_mesh(std::string_view bytes, const std::filesystem::path& path, const MeshImport& opt) {
+  const std::string hint = path.extension().string().substr(path.has_extension() ? 1 : 0);  // "stl"
+  return import_mesh(path, opt, [&](Assimp::Importer& im, unsigned flags) {
+    return im.ReadFileFromMemory(bytes.data(), bytes.size(), flags, hint.c_str());
+  });
 }
 
 size_t remove_degenerate_triangles(TriMesh& mesh) {

@@ -4,6 +4,7 @@
 // <cylinder>, <sphere> geometry, the analytic objects, tests), and an ASCII STL writer.
 #include <array>
 #include <filesystem>
+#include <string_view>
 #include <string>
 #include <vector>
 
@@ -42,6 +43,9 @@ struct MeshImport {
 // z-up like URDF meshes). InputError naming the file when it is missing, cannot be read, holds no triangles,
 // or has non-finite coordinates.
 TriMesh load_mesh(const std::filesystem::path& path, const MeshImport& opt = {});
+// The same on the bytes of a self-contained mesh file already read from `path` (its extension names the format), so
+// a caller can hash exactly what it parses.
+TriMesh load_mesh(std::string_view bytes, const std::filesystem::path& path, const MeshImport& opt = {});
 
 // Drops triangles with a repeated vertex index (zero area by construction) and unused vertices.
 // Returns the number of triangles dropped.
