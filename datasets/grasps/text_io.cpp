@@ -130,6 +130,12 @@ std::vector<std::string_view> split(std::string_view line, char sep) {
   return out;
 }
 
+void check_line_length(std::string_view line, const std::string& where) {
+  if (line.size() > kMaxLineBytes)
+    fail_input(where, "line of " + std::to_string(line.size()) + " bytes, beyond the limit of " +
+                          std::to_string(kMaxLineBytes) + " (1 MiB)");
+}
+
 std::string trim(std::string_view s) {
   while (!s.empty() && (s.front() == ' ' || s.front() == '\t')) s.remove_prefix(1);
   while (!s.empty() && (s.back() == ' ' || s.back() == '\t' || s.back() == '\r')) s.remove_suffix(1);
@@ -142,6 +148,7 @@ std::vector<GraspRecord> parse_csv(std::string_view text, const std::string& whe
   std::vector<std::string_view> lines = split(text, '\n');
   if (!lines.empty() && lines.back().empty()) lines.pop_back();
   if (lines.empty()) fail_input(where, "empty file (expected a CSV header)");
+  for (size_t ln = 0; ln < lines.size(); ++ln) check_line_length(lines[ln], where + ":" + std::to_string(ln + 1));
   // Header: a known layout, each column once, nothing unknown.
   std::vector<std::string> cols;
   for (auto c : split(lines[0], ',')) cols.push_back(trim(c));
@@ -247,8 +254,9 @@ std::vector<GraspRecord> parse_jsonl(std::string_view text, const std::string& w
     std::string_view line = text.substr(start, end - start);
     start = end + 1;
     ++ln;
-    if (trim(line).empty()) continue;
     std::string lw = where + ":" + std::to_string(ln);
+    check_line_length(line, lw);
+    if (trim(line).empty()) continue;
     nlohmann::json j;
     try {
       j = nlohmann::json::parse(line);

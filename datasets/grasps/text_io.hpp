@@ -6,12 +6,17 @@
 //         optional "method", "seed", "score".
 // Readers check everything and throw InputError "file:line:column: ..." (column = 1-based CSV column or JSON key).
 // Writers validate first and write atomically.
+#include <cstddef>
 #include <filesystem>
 #include <vector>
 
 #include "datasets/grasps/record.hpp"
 
 namespace funco::grasps {
+
+// The longest line a CSV or JSONL reader accepts (a record of 1024 joints is ~30 kB): a longer one is refused,
+// naming file:line, before it is parsed.
+inline constexpr size_t kMaxLineBytes = size_t(1) << 20;
 
 enum class Layout { Pose, Dro };
 

@@ -2,6 +2,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <chrono>
 #include <cstring>
 
 #include "tests/support/support.hpp"
@@ -240,6 +241,28 @@ TEST(GraspText, JsonlValidationNamesFileLineKey) {
   expect_input_error([&] { parse_jsonl(R"({"hand":"a","object":"b","dro_q":[0,0,0,0,0,0],"q":[]})", "g.jsonl"); }, {"mixes the two layouts"});
   expect_input_error([&] { parse_jsonl(R"({"hand":"a b","object":"c","dro_q":[0,0,0,0,0,0]})", "g.jsonl"); }, {"g.jsonl:1", "separator"});
   expect_input_error([&] { parse_jsonl(R"({"object":"c","dro_q":[0,0,0,0,0,0]})", "g.jsonl"); }, {"g.jsonl:1", "missing key 'hand'"});
+}
+
+// A line beyond kMaxLineBytes (1 MiB) is refused naming file:line before it is parsed: a 100 MB line of joint values
+// used to be parsed for minutes. Through read_grasps too, as the commands read files.
+TEST(GraspText, ALineBeyondOneMebibyteIsRefusedQuicklyNamingTheLine) {
+  const std::string header = "hand,object,tx,ty,tz,qw,qx,qy,qz,q\n", row = "a,b,0,0,0,1,0,0,0,0.1\n";
+  const std::string jrow = R"({"hand":"a","object":"b","t":[0,0,0],"quat_wxyz":[1,0,0,0],"q":[0.1]})" "\n";
+  std::string joints(100'000'000, '0');
+  for (size_t i = 1; i < joints.size(); i += 2) joints[i] = ' ';
+  const auto t0 = std::chrono::steady_clock::now();
+  expect_input_error([&] { parse_csv(header + row + "a,b,0,0,0,1,0,0,0," + joints + "\n", "g.csv"); },
+                     {"g.csv:3: line of 100000018 bytes, beyond the limit of 1048576"});
+  std::string jlong = R"({"hand":"a","object":"b","t":[0,0,0],"quat_wxyz":[1,0,0,0],"q":[)";
+  for (size_t i = 0; i < 600'000; ++i) jlong += "0,";
+  jlong += "0]}";
+  expect_input_error([&] { parse_jsonl(jrow + "\n" + jlong + "\n", "g.jsonl"); }, {"g.jsonl:3: line of", "beyond the limit"});
+  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 5.0);
+  const fs::path file = make_temp_dir("long_line") / "g.csv";
+  write_file_atomic(file, header + std::string(kMaxLineBytes + 1, 'x') + "\n");
+  expect_input_error([&] { read_grasps(file); }, {file.string() + ":2: line of 1048577 bytes"});
+  // At the limit the line is parsed (and refused for what it holds).
+  expect_input_error([&] { parse_csv(header + std::string(kMaxLineBytes, 'x'), "g.csv"); }, {"g.csv:2: has 1 columns"});
 }
 
 TEST(GraspSetBinary, RoundTripManifestAndCorruption) {
