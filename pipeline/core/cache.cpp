@@ -1,9 +1,5 @@
 #include "pipeline/core/cache.hpp"
 
-#include <signal.h>
-
-#include <cerrno>
-
 #include "pipeline/core/io.hpp"
 
 namespace fs = std::filesystem;
@@ -14,19 +10,6 @@ namespace funco {
 StageCache::StageCache(fs::path root, std::string stage, int version)
     : dir_(std::move(root) / stage), stage_(std::move(stage)), version_(version) {
   remove_stale_temporaries(dir_);
-}
-
-void remove_stale_temporaries(const fs::path& dir) {
-  std::error_code ec;
-  for (auto it = fs::directory_iterator(dir, ec); !ec && it != fs::directory_iterator(); it.increment(ec)) {
-    // write_file_atomic's temporaries end in ".tmp.<pid>"; one whose process is gone was left by a killed run.
-    const std::string name = it->path().filename().string();
-    const size_t at = name.rfind(".tmp.");
-    if (at == std::string::npos || at + 5 >= name.size()) continue;
-    const std::string pid = name.substr(at + 5);
-    if (pid.find_first_not_of("0123456789") != std::string::npos || pid.size() > 9) continue;
-    if (::kill(pid_t(std::stol(pid)), 0) != 0 && errno == ESRCH) fs::remove(it->path(), ec);
-  }
 }
 
 fs::path StageCache::path(const std::string& item, const std::string& ext) const { return dir_ / (item + ext); }

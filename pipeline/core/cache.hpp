@@ -1,7 +1,8 @@
 #pragma once
 // Per-item stage cache: <root>/<stage>/<item>.<ext> outputs plus <item>.manifest.json recording the key
 // (stage version, input hashes, config hash) and each output's hash. An item is fresh only when the key
-// matches and every output still hashes to what the manifest says, so truncated files get rebuilt.
+// matches and every output still hashes to what the manifest says, so truncated files get rebuilt. Opening one
+// removes the temporaries killed runs left in its folder (remove_stale_temporaries, pipeline/core/io.hpp).
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -9,10 +10,6 @@
 #include <nlohmann/json.hpp>
 
 namespace funco {
-
-// Removes the temporaries (`*.tmp.<pid>`, write_file_atomic) in `dir` whose process is gone: a killed run leaves
-// them. StageCache does this for its stage's folder when it is opened.
-void remove_stale_temporaries(const std::filesystem::path& dir);
 
 class StageCache {
  public:

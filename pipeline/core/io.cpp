@@ -1,6 +1,7 @@
 #include "pipeline/core/io.hpp"
 
 #include <fcntl.h>
+#include <signal.h>
 #include <unistd.h>
 
 #include <cerrno>
@@ -23,10 +24,46 @@ std::string read_file(const fs::path& path) {
   return ss.str();
 }
 
+namespace {
+
+const std::string& host_name() {
+  static const std::string name = [] {
+    char buf[256] = {0};
+    return ::gethostname(buf, sizeof buf - 1) == 0 ? std::string(buf) : std::string("localhost");
+  }();
+  return name;
+}
+
+// A temporary of write_file_atomic ("<file>.tmp.<pid>[@<host>]") left by a process of this host that is gone.
+bool is_stale_temporary(const std::string& name) {
+  const size_t at = name.rfind(".tmp.");
+  if (at == std::string::npos) return false;
+  const std::string tail = name.substr(at + 5);
+  const size_t sep = tail.find('@');
+  const std::string pid = tail.substr(0, sep);
+  if (pid.empty() || pid.size() > 9 || pid.find_first_not_of("0123456789") != std::string::npos) return false;
+  if (sep != std::string::npos && tail.substr(sep + 1) != host_name()) return false;  // its pid means nothing here
+  return ::kill(pid_t(std::stol(pid)), 0) != 0 && errno == ESRCH;
+}
+
+}  // namespace
+
+void remove_stale_temporaries(const fs::path& dir, std::string_view of) {
+  const std::string prefix = of.empty() ? std::string() : std::string(of) + ".tmp.";
+  std::error_code ec;
+  for (auto it = fs::directory_iterator(dir, ec); !ec && it != fs::directory_iterator(); it.increment(ec)) {
+    const std::string name = it->path().filename().string();
+    if (name.compare(0, prefix.size(), prefix) != 0 || !is_stale_temporary(name)) continue;
+    std::error_code gone;
+    fs::remove(it->path(), gone);  // another process may have removed it first
+  }
+}
+
 void write_file_atomic(const fs::path& path, std::string_view bytes) {
   if (path.has_parent_path()) fs::create_directories(path.parent_path());
+  remove_stale_temporaries(path.has_parent_path() ? path.parent_path() : fs::path("."), path.filename().string());
   fs::path tmp = path;
-  tmp += ".tmp." + std::to_string(::getpid());
+  tmp += ".tmp." + std::to_string(::getpid()) + "@" + host_name();
   // A failed write is an internal failure (exit 1) naming the file and the system's reason ("No space left on
   // device"); the temporary is removed, so nothing partial stays behind and the old file is untouched.
   auto fail = [&](const char* what, int err, int fd) {

@@ -14,8 +14,13 @@ namespace funco {
 
 std::string read_file(const std::filesystem::path& path);  // InputError naming the file on failure
 std::string read_cache_file(const std::filesystem::path& path);  // the same failure as CorruptCache (rebuild it)
-// Writes to path.tmp.<pid>, fsyncs, renames: readers see the old file or the whole new one.
+// Writes to path.tmp.<pid>@<host>, fsyncs, renames: readers see the old file or the whole new one. First removes the
+// temporaries of path that killed runs on this host left (remove_stale_temporaries).
 void write_file_atomic(const std::filesystem::path& path, std::string_view bytes);
+// Removes the temporaries in `dir` (only those of the file named `of`, when given) whose process is gone: written on
+// this host (or without a host, by older versions) by a pid that no longer runs. A live process's temporary, or one
+// of another host sharing the folder, is never touched.
+void remove_stale_temporaries(const std::filesystem::path& dir, std::string_view of = {});
 
 uint64_t hash64(const void* data, size_t n, uint64_t seed = 0);
 inline uint64_t hash64(std::string_view s) { return hash64(s.data(), s.size()); }

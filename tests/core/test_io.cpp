@@ -5,6 +5,7 @@
 
 #include <csignal>
 #include <cstring>
+#include <fstream>
 
 #include "pipeline/core/cache.hpp"
 #include "pipeline/core/format.hpp"
@@ -135,17 +136,58 @@ TEST(Io, AFailedWriteNamesTheFileAndTheReasonAndLeavesNothing) {
   fs::remove_all(dir);
 }
 
+namespace {
+
+std::string this_host() {
+  char buf[256] = {0};
+  ::gethostname(buf, sizeof buf - 1);
+  return buf;
+}
+
+// Creates the files as they are (not through write_file_atomic, which would tidy them).
+void touch(std::initializer_list<fs::path> files) {
+  for (const auto& f : files) {
+    fs::create_directories(f.parent_path());
+    std::ofstream(f) << "x";
+  }
+}
+
+}  // namespace
+
+// Pids above any pid_max (999999999) are gone; a temporary of another host sharing the folder is left alone (its pid
+// means nothing here), and so is a live process's.
 TEST(Cache, OpeningAStageRemovesTheTemporariesOfKilledRuns) {
   const fs::path root = make_temp_dir("cache_tmp");
-  const fs::path dead = root / "stage" / "item.fgs.tmp.999999999";  // above any pid_max
-  const fs::path live = root / "stage" / ("item.json.tmp." + std::to_string(::getpid()));
+  const fs::path dead = root / "stage" / "item.fgs.tmp.999999999";  // an older version's name: no host
+  const fs::path dead_here = root / "stage" / ("item.bin.tmp.999999999@" + this_host());
+  const fs::path elsewhere = root / "stage" / "item.bin.tmp.999999999@another-host";
+  const fs::path live = root / "stage" / ("item.json.tmp.1@" + this_host());  // init's: always running
   const fs::path other = root / "stage" / "notes.tmp.txt";
-  for (const auto& f : {dead, live, other}) write_file_atomic(f, "x");
+  touch({dead, dead_here, elsewhere, live, other});
   StageCache cache(root, "stage", 1);
   EXPECT_FALSE(fs::exists(dead));
+  EXPECT_FALSE(fs::exists(dead_here));
+  EXPECT_TRUE(fs::exists(elsewhere));
   EXPECT_TRUE(fs::exists(live));
   EXPECT_TRUE(fs::exists(other));
   fs::remove_all(root);
+}
+
+// Outside any cache too (an --out file): writing a file removes its own stale temporaries, no one else's.
+TEST(Io, WritingAFileRemovesTheTemporariesKilledRunsLeftOfIt) {
+  const fs::path dir = make_temp_dir("out_tmp");
+  const fs::path dead = dir / ("out.csv.tmp.999999999@" + this_host());
+  const fs::path live = dir / ("out.csv.tmp.1@" + this_host());  // init's: always running
+  const fs::path elsewhere = dir / "out.csv.tmp.999999999@another-host";
+  const fs::path sibling = dir / ("other.csv.tmp.999999999@" + this_host());
+  touch({dead, live, elsewhere, sibling});
+  write_file_atomic(dir / "out.csv", "a,b\n");
+  EXPECT_FALSE(fs::exists(dead));
+  EXPECT_TRUE(fs::exists(live));
+  EXPECT_TRUE(fs::exists(elsewhere));
+  EXPECT_TRUE(fs::exists(sibling));
+  EXPECT_EQ(read_file(dir / "out.csv"), "a,b\n");
+  fs::remove_all(dir);
 }
 
 TEST(DirLock, ASecondWriterOfOneRunIsRefusedUntilTheFirstEnds) {
@@ -161,6 +203,35 @@ TEST(DirLock, ASecondWriterOfOneRunIsRefusedUntilTheFirstEnds) {
     }
   }
   EXPECT_NO_THROW(DirLock again(dir));
+}
+
+// Across processes (as two `train` runs on one --out): the second is refused naming the directory and the holder's
+// pid; once the holder is killed, its lock is gone with it and the directory can be taken.
+TEST(DirLock, AnotherProcessIsRefusedAndAKilledHoldersLockIsTakenOver) {
+  const fs::path dir = make_temp_dir("lock_proc") / "run";
+  int ready[2];
+  ASSERT_EQ(::pipe(ready), 0);
+  const pid_t holder = ::fork();
+  if (holder == 0) {
+    DirLock lock(dir);
+    (void)!::write(ready[1], "1", 1);
+    ::pause();  // holds the lock until killed
+    ::_exit(0);
+  }
+  ASSERT_GT(holder, 0);
+  char c = 0;
+  ASSERT_EQ(::read(ready[0], &c, 1), 1);
+  try {
+    DirLock second(dir);
+    ADD_FAILURE() << "a second process took a held lock";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find(dir.string() + ": another process (pid " + std::to_string(holder) + ") is writing this run"),
+              std::string::npos) << e.what();
+  }
+  ::kill(holder, SIGKILL);
+  ::waitpid(holder, nullptr, 0);
+  ::close(ready[0]), ::close(ready[1]);
+  EXPECT_NO_THROW(DirLock taken(dir));
 }
 
 TEST(Format, StrprintfIsNotTruncated) {
