@@ -14,7 +14,7 @@ using nlohmann::json;
 namespace funco::object {
 
 static constexpr const char* kBlobKind = "funco.object";
-static constexpr uint32_t kBlobVersion = 1;
+static constexpr uint32_t kBlobVersion = 2;  // 2: no build time (the bytes depend on the mesh and options alone)
 
 json ObjectResult::to_json() const {
   json j = {{"name", entry.name}, {"split", entry.split}, {"status", status}, {"rebuilt", rebuilt}};

@@ -14,23 +14,24 @@ nlohmann::json SdfCheck::to_json() const {
 }
 
 nlohmann::json ObjectModel::summary() const {
-  return {{"name", name},
-          {"triangles", mesh.num_triangles()},
-          {"vertices", mesh.num_vertices()},
-          {"volume", mass.volume},
-          {"mass", mass.mass},
-          {"com", {mass.com.x(), mass.com.y(), mass.com.z()}},
-          {"inertia_diag", {mass.inertia(0, 0), mass.inertia(1, 1), mass.inertia(2, 2)}},
-          {"mass_method", mass_method},
-          {"scale", scale},
-          {"samples", samples.size()},
-          {"sdf_resolution", *std::max_element(sdf.dims().begin(), sdf.dims().end()) - 1},
-          {"sdf_dims", sdf.dims()},
-          {"voxel", sdf.voxel()},
-          {"max_sdf_error", check.max_abs_error},
-          {"sdf_check", check.to_json()},
-          {"repair", repair.to_json()},
-          {"build_seconds", build_seconds}};
+  nlohmann::json j = {{"name", name},
+                      {"triangles", mesh.num_triangles()},
+                      {"vertices", mesh.num_vertices()},
+                      {"volume", mass.volume},
+                      {"mass", mass.mass},
+                      {"com", {mass.com.x(), mass.com.y(), mass.com.z()}},
+                      {"inertia_diag", {mass.inertia(0, 0), mass.inertia(1, 1), mass.inertia(2, 2)}},
+                      {"mass_method", mass_method},
+                      {"scale", scale},
+                      {"samples", samples.size()},
+                      {"sdf_resolution", *std::max_element(sdf.dims().begin(), sdf.dims().end()) - 1},
+                      {"sdf_dims", sdf.dims()},
+                      {"voxel", sdf.voxel()},
+                      {"max_sdf_error", check.max_abs_error},
+                      {"sdf_check", check.to_json()},
+                      {"repair", repair.to_json()}};
+  if (build_seconds > 0) j["build_seconds"] = build_seconds;  // built by this process, not read from a cache
+  return j;
 }
 
 static SdfCheck check_sdf(const SdfGrid& grid, const ExactSdf& exact, const SurfaceSamples& s, size_t n, uint64_t seed) {
@@ -97,7 +98,6 @@ std::string ObjectModel::serialize() const {
   w.put(scale);
   sdf.serialize(w);
   w.put(check.points), w.put(check.max_abs_error), w.put(check.half_diagonal), w.put(check.sign_errors);
-  w.put(build_seconds);
   return w.bytes();
 }
 
@@ -127,7 +127,6 @@ ObjectModel ObjectModel::deserialize(std::string_view bytes, const std::string& 
   m.sdf = SdfGrid::deserialize(r);
   m.check.points = r.get<size_t>(), m.check.max_abs_error = r.get<double>(), m.check.half_diagonal = r.get<double>();
   m.check.sign_errors = r.get<size_t>();
-  m.build_seconds = r.get<double>();
   if (!r.at_end()) throw CorruptCache(where + ": trailing bytes");
   return m;
 }

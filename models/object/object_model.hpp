@@ -40,7 +40,7 @@ struct ObjectModel {
   double scale = 0;         // object_scale(samples): bounding radius about the origin
   SdfGrid sdf;
   SdfCheck check;
-  double build_seconds = 0;
+  double build_seconds = 0;  // of build_object_model; not in the cache file, which holds the same bytes every build
 
   // Short summary for reports and the CLI.
   nlohmann::json summary() const;

@@ -162,3 +162,22 @@ TEST(ObjectsStage, AnUnwritableCacheIsAnInternalErrorNotBadInput) {
   EXPECT_EQ(r[2].status, "missing");
   EXPECT_FALSE(r[2].internal_error);
 }
+
+// An object's cache file is the same bytes for every build at any --jobs: it held the build's wall time, so
+// identical runs never wrote identical files.
+TEST(ObjectsStage, ACacheFileIsTheSameBytesEveryBuildAtAnyJobs) {
+  const fs::path d = make_data_folder("same_bytes");
+  stages::ObjectsOptions o = small_options();
+  auto build = [&](const std::string& tag, int jobs) {
+    const fs::path cache = make_temp_dir(tag);
+    o.jobs = jobs;
+    stages::run_objects_stage(cache, read_split(d), o);
+    return cache / "objects";
+  };
+  const fs::path one = build("same_bytes_1", 1), again = build("same_bytes_1b", 1), two = build("same_bytes_2", 2);
+  for (const char* name : {"prim+box.bin", "prim+ball.bin", "prim+can.bin"}) {
+    const std::string bytes = read_file(one / name);
+    EXPECT_TRUE(read_file(again / name) == bytes) << name << ": a second build differs";
+    EXPECT_TRUE(read_file(two / name) == bytes) << name << ": the build on 2 threads differs";
+  }
+}
