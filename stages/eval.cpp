@@ -124,14 +124,15 @@ void fields(IO& io, R& r) {
 // the other ranks an empty vector. Each grasp is simulated on its own, so the results are the one-process ones.
 std::vector<eval::SimResult> simulate_shares(const fs::path& cache_root, const fs::path& data_dir,
                                              const std::vector<grasps::GraspRecord>& records, const std::string& where,
-                                             const eval::SimOptions& opt, int jobs, const std::string& engine) {
+                                             const eval::SimOptions& opt, int jobs, const std::string& engine,
+                                             size_t first_record) {
   const int ranks = dist::size();
-  if (ranks == 1) return simulate_records(cache_root, data_dir, records, where, opt, jobs, engine);
+  if (ranks == 1) return simulate_records(cache_root, data_dir, records, where, opt, jobs, engine, first_record);
   const auto [a, b] = dist::shard(int64_t(records.size()), dist::rank(), ranks);
   std::vector<grasps::GraspRecord> mine(records.begin() + a, records.begin() + b);
   Packer p;
   if (!mine.empty())
-    for (auto& r : simulate_records(cache_root, data_dir, mine, where, opt, jobs, engine, size_t(a))) fields(p, r);
+    for (auto& r : simulate_records(cache_root, data_dir, mine, where, opt, jobs, engine, first_record + size_t(a))) fields(p, r);
   auto shares = dist::gather(p.bytes);
   std::vector<eval::SimResult> out;
   for (auto& bytes : shares) {
@@ -142,6 +143,70 @@ std::vector<eval::SimResult> simulate_shares(const fs::path& cache_root, const f
     throw std::runtime_error("eval: the ranks returned " + std::to_string(out.size()) + " results for " +
                              std::to_string(records.size()) + " grasps");
   return out;
+}
+
+// The results finished so far, per engine in o.engines order, of the run with this key: <item>.partial.bin in the
+// cache, rewritten (atomically) after every chunk so that an interrupted run resumes where it stopped.
+struct SavedResults {
+  fs::path file;
+  std::string key;
+  std::vector<std::vector<eval::SimResult>> results;
+
+  void save() const {
+    BinWriter w;
+    w.put_str(key);
+    w.put<uint64_t>(results.size());
+    for (auto& rs : results) {
+      Packer p;
+      for (auto& r : rs) fields(p, r);
+      w.put<uint64_t>(rs.size());
+      w.put_str(p.bytes);
+    }
+    save_blob(file, "funco.eval.progress", 1, w.bytes());
+  }
+  // Those of a run with another key (or a damaged file) are not ours: start afresh.
+  void load(size_t records) {
+    try {
+      const std::string payload = load_blob(file, "funco.eval.progress", 1);
+      BinReader r(payload, file.string());
+      if (r.get_str() != key || r.get<uint64_t>() != results.size()) return;
+      for (auto& rs : results) {
+        const uint64_t n = r.get<uint64_t>();
+        const std::string bytes = r.get_str();
+        Unpacker u{bytes};
+        while (u.at < bytes.size()) fields(u, rs.emplace_back());
+        if (rs.size() != n || n > records) throw CorruptCache(file.string() + ": result count mismatch");
+      }
+    } catch (const std::exception&) {
+      for (auto& rs : results) rs.clear();
+    }
+  }
+  size_t done() const {
+    size_t n = 0;
+    for (auto& rs : results) n += rs.size();
+    return n;
+  }
+};
+
+// Every engine's results for every record, continued from `progress` (rank 0's; the other ranks are told how far it
+// got) in chunks of `chunk` records, each sharded over the ranks and saved by rank 0 when done.
+void simulate_resumably(const fs::path& cache_root, const fs::path& data_dir, const std::vector<grasps::GraspRecord>& records,
+                        const std::string& where, const eval::SimOptions& opt, int jobs,
+                        const std::vector<std::string>& engines, size_t chunk, SavedResults& progress) {
+  for (size_t e = 0; e < engines.size(); ++e) {
+    uint64_t from = progress.results[e].size();
+    dist::broadcast(&from, sizeof from);
+    while (from < records.size()) {
+      const size_t to = std::min(records.size(), size_t(from) + chunk);
+      std::vector<grasps::GraspRecord> part(records.begin() + ptrdiff_t(from), records.begin() + ptrdiff_t(to));
+      auto rs = simulate_shares(cache_root, data_dir, part, where, opt, jobs, engines[e], size_t(from));
+      if (dist::is_root()) {
+        progress.results[e].insert(progress.results[e].end(), rs.begin(), rs.end());
+        if (to < records.size() || e + 1 < engines.size()) progress.save();
+      }
+      from = to;
+    }
+  }
 }
 
 }  // namespace
@@ -191,9 +256,14 @@ EvalStageResult run_eval_stage(const fs::path& cache_root, const fs::path& data_
 
   // Threads per rank: --jobs, else the cores shared by the ranks on this machine.
   const int jobs = dist::threads_per_rank(o.jobs);
-  std::vector<std::vector<eval::SimResult>> results;
-  for (auto& e : o.engines) results.push_back(simulate_shares(cache_root, data_dir, records, grasp_file.string(), opt, jobs, e));
+  SavedResults progress{cache.path(item, ".partial.bin"), key.dump(), std::vector<std::vector<eval::SimResult>>(o.engines.size())};
+  if (dist::is_root() && !o.force) progress.load(records.size());
+  const size_t resumed = progress.done();
+  // A chunk keeps every thread of every rank busy for a while; its end is a point to resume from.
+  const size_t chunk = o.save_every > 0 ? o.save_every : std::max<size_t>(64, 8 * size_t(jobs) * size_t(dist::size()));
+  simulate_resumably(cache_root, data_dir, records, grasp_file.string(), opt, jobs, o.engines, chunk, progress);
   if (!dist::is_root()) return {nlohmann::json(), true};
+  const auto& results = progress.results;
 
   nlohmann::json doc = {{"grasps", grasp_file.string()}, {"mode", o.filter_mode ? "filter" : "validate"},
                         {"count", records.size()}, {"perturb_wrist_m", o.perturb_wrist_m},
@@ -216,7 +286,9 @@ EvalStageResult run_eval_stage(const fs::path& cache_root, const fs::path& data_
                            {"p90", eval::finite_or_null(dq.p90)}, {"max", eval::finite_or_null(dq.max)}};
   write_file_atomic(out, doc.dump(1) + "\n");
   cache.commit(item, key, {out});
-  return {doc, true};
+  std::error_code ec;
+  fs::remove(progress.file, ec);  // the document holds it all now
+  return {doc, true, resumed};
 }
 
 }  // namespace funco

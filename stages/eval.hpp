@@ -22,6 +22,9 @@ struct EvalStageOptions {
   // eval::engine_names(): the first gives the document's verdicts; each further one is simulated too and compared
   // ("engines", "agreement").
   std::vector<std::string> engines = {"simbody"};
+  // Grasps between saves of the results so far (<item>.partial.bin in the cache), from which an interrupted run
+  // resumes; 0: max(64, 8 x threads x ranks). The results do not depend on it.
+  size_t save_every = 0;
 };
 
 struct EvalStageResult {
@@ -29,6 +32,7 @@ struct EvalStageResult {
                        //  "success_protocol_only", "penetration_mm", "per_hand", "per_hand_object", "displacement_m",
                        //  ["engines", "agreement",] "results": [{hand, object, method, t, quat_wxyz, q, success, ...}]}
   bool rebuilt = false;
+  size_t resumed = 0;  // results (grasps x engines) taken from an interrupted run's saved progress
 };
 
 EvalStageResult run_eval_stage(const std::filesystem::path& cache_root, const std::filesystem::path& data_dir,

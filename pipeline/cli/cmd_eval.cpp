@@ -29,7 +29,7 @@ namespace {
 
 // Prints the stage's result document; --out writes it as JSON (.json) or per-grasp CSV (any other name).
 void eval_file(const Globals& g, const std::string& file, const EvalStageOptions& opt, const std::string& out_file) {
-  auto [doc, rebuilt] = run_eval_stage(g.cache_dir(), g.optional_data_dir(), file, opt);
+  auto [doc, rebuilt, resumed] = run_eval_stage(g.cache_dir(), g.optional_data_dir(), file, opt);
   if (!dist::is_root()) return;  // under mpirun rank 0 gathered the results: it alone writes --out and reports
   std::ostringstream text;
   auto pct = [](const nlohmann::json& v) { return 100 * v.get<double>(); };
@@ -43,7 +43,8 @@ void eval_file(const Globals& g, const std::string& file, const EvalStageOptions
   }
   const auto& pen = doc["penetration_mm"];
   text << "mean over hands: " << pct(doc["success"]) << " % of " << doc["count"] << " grasps ("
-       << (rebuilt ? "simulated" : "cached") << "): held and at most " << 1000 * doc["max_penetration_m"].get<double>()
+       << (rebuilt ? "simulated" : "cached")
+       << (resumed ? ", " + std::to_string(resumed) + " resumed from an interrupted run" : "") << "): held and at most " << 1000 * doc["max_penetration_m"].get<double>()
        << " mm inside the object at the grasp pose\n";
   text << "  protocol only, not physically valid: " << pct(doc["success_protocol_only"]) << " %\n";
   text << "  depth at the grasp pose (mm): median " << mm(pen["median"]) << ", p90 " << mm(pen["p90"]) << ", max "
@@ -74,6 +75,7 @@ void eval_file(const Globals& g, const std::string& file, const EvalStageOptions
     text << "results: " << out_file << "\n";
   }
   doc.erase("results");  // the summary goes to stdout; per-grasp results to --out
+  doc["resumed"] = resumed;
   emit(g, doc, text.str());
 }
 
@@ -83,6 +85,7 @@ Registrar reg("eval", "simulate grasps with the D(R,O) protocol (Simbody; --engi
   static std::vector<std::string> engines;
   static bool demo = false, filter = false, force = false;
   static double perturb_wrist = 0;
+  static size_t save_every = 0;
   sub.add_option("--engine", engine, "simbody (the evaluator, default) | mujoco (the cross-check engine)")
       ->check(CLI::IsMember(eval::engine_names()));
   sub.add_option("--engines", engines, "comma-separated engines, e.g. simbody,mujoco: the first gives the verdicts, "
@@ -97,6 +100,9 @@ Registrar reg("eval", "simulate grasps with the D(R,O) protocol (Simbody; --engi
   sub.add_option("--perturb-wrist", perturb_wrist,
                  "robustness probe: move every wrist this far (m) in a seeded random direction before simulating")
       ->check(CLI::Range(0.0, 1.0));
+  sub.add_option("--save-every", save_every, "save the results so far every N grasps (default max(64, 8 x threads x ranks)); "
+                                            "an interrupted run resumes from them")
+      ->check(CLI::Range(size_t(1), size_t(1) << 30));
   sub.add_option("--hand", hand, "with --demo: hand name (registered) or 'parametric'");
   sub.add_option("--shape", shape, "with --demo: box | sphere | cylinder, or an object of the split (ycb+lemon)");
   sub.add_flag("--demo", demo, "simulate one grasp constructed by the approach seed");
@@ -106,7 +112,7 @@ Registrar reg("eval", "simulate grasps with the D(R,O) protocol (Simbody; --engi
     if (!engine.empty() && !engines.empty()) throw InputError("eval: give --engine or --engines, not both");
     EvalStageOptions eo;
     eo.filter_mode = filter || mode == "filter";
-    eo.jobs = g.jobs, eo.force = force, eo.perturb_wrist_m = perturb_wrist;
+    eo.jobs = g.jobs, eo.force = force, eo.perturb_wrist_m = perturb_wrist, eo.save_every = save_every;
     if (!engine.empty()) eo.engines = {engine};
     if (!engines.empty()) eo.engines = engines;
     if (!file.empty()) return eval_file(g, file, eo, out_csv);
