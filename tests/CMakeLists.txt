@@ -114,5 +114,9 @@ set_tests_properties(dist.mpi_2ranks PROPERTIES SKIP_RETURN_CODE 77)
 add_test(NAME cli.eval_mpi_2ranks COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/eval_mpi.sh $<TARGET_FILE:funco>
          ${CMAKE_BINARY_DIR}/test_tmp/cli_eval_mpi)
 set_tests_properties(cli.eval_mpi_2ranks PROPERTIES SKIP_RETURN_CODE 77)
+# A full disk (a filled tmpfs; needs root, skips otherwise): every stage exits 1 naming the file and the reason.
+add_test(NAME cli.disk_full COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/disk_full.sh $<TARGET_FILE:funco>
+         ${CMAKE_BINARY_DIR}/test_tmp/cli_disk_full)
+set_tests_properties(cli.disk_full PROPERTIES SKIP_RETURN_CODE 77)
 target_compile_definitions(test_stages PRIVATE FUNCO_EXE="$<TARGET_FILE:funco>")
 add_dependencies(test_stages funco)
