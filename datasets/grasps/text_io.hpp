@@ -6,12 +6,17 @@
 //         optional "method", "seed", "score".
 // Readers check everything and throw InputError "file:line:column: ..." (column = 1-based CSV column or JSON key).
 // Writers validate first and write atomically.
+#include <cstddef>
 #include <filesystem>
 #include <vector>
 
 #include "datasets/grasps/record.hpp"
 
 namespace funco::grasps {
+
+// The longest line a CSV or JSONL reader accepts (a record of 1024 joints is ~30 kB): a longer one is refused,
+// naming file:line, before it is parsed.
+inline constexpr size_t kMaxLineBytes = size_t(1) << 20;
 
 enum class Layout { Pose, Dro };
 
@@ -27,6 +32,8 @@ std::vector<GraspRecord> parse_jsonl(std::string_view text, const std::string& w
 
 // Dispatch on the extension: .csv, .jsonl, .fgs (binary grasp set), .pt (D(R,O) cmap_dataset.pt).
 std::vector<GraspRecord> read_grasps(const std::filesystem::path& path);
+// The same on bytes already read from `path` (which gives the type and names the file in errors).
+std::vector<GraspRecord> parse_grasps(std::string_view bytes, const std::filesystem::path& path);
 void write_grasps(const std::filesystem::path& path, const std::vector<GraspRecord>& records);
 
 }  // namespace funco::grasps
