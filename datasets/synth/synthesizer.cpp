@@ -259,6 +259,157 @@ grasps::GraspRecord GraspSynthesizer::refine(const grasps::GraspRecord& r, int s
   return out;
 }
 
+namespace {
+
+// The closest approach of the hand's surface samples to the object at (T, q), per link (link_min) and overall.
+struct Sweep {
+  const HandModel& m;
+  const object::ObjectModel& object;
+  const std::vector<SurfaceSample>& samples;
+  FkWorkspace& fk;
+  std::vector<double>& link_min;
+  double operator()(const Pose& T, const Eigen::VectorXd& q) const {
+    forward_kinematics(m, T, q, fk);
+    std::fill(link_min.begin(), link_min.end(), INFINITY);
+    double lo = INFINITY;
+    for (const auto& s : samples) {
+      double v = object.sdf.sdf(fk.link[size_t(s.link)] * s.p);
+      link_min[size_t(s.link)] = std::min(link_min[size_t(s.link)], v);
+      lo = std::min(lo, v);
+    }
+    return lo;
+  }
+};
+
+struct Approach {
+  Pose T;
+  Eigen::VectorXd q;
+  Eigen::Vector3d dir;  // the approach direction (toward the object)
+};
+
+// A surface point and its outward normal, a tilt, a roll and a palm distance; the hand open (closing joints near
+// their open limits, abduction joints in the central range).
+Approach sample_approach(const GraspSynthesizer::Impl& I, const HandModel& m, const object::ObjectModel& object,
+                         const SynthOptions& opt, std::mt19937_64& rng) {
+  auto U = [&] { return uniform01(rng); };
+  const size_t k = size_t(rng() % object.samples.size());
+  Eigen::Vector3d p(object.samples.points[3 * k], object.samples.points[3 * k + 1], object.samples.points[3 * k + 2]);
+  Eigen::Vector3d n(object.samples.normals[3 * k], object.samples.normals[3 * k + 1], object.samples.normals[3 * k + 2]);
+  if (!(n.norm() > 0.5)) n = (p - object.mass.com).normalized();
+  n.normalize();
+  Eigen::Vector3d u = n.unitOrthogonal();
+  u = Eigen::AngleAxisd(2 * M_PI * U(), n) * u;
+  Eigen::Vector3d dir = Eigen::AngleAxisd(opt.approach_tilt * std::sqrt(U()), u) * (-n);
+  Eigen::Matrix3d R = Eigen::AngleAxisd(2 * M_PI * U(), dir).toRotationMatrix() *
+                      Eigen::Quaterniond::FromTwoVectors(I.approach, dir).toRotationMatrix();
+  double dist = opt.palm_distance_min + (opt.palm_distance_max - opt.palm_distance_min) * U();
+  Eigen::VectorXd q = I.open_q;
+  for (int d = 0; d < m.dof(); ++d) {
+    if (std::find(I.closing.begin(), I.closing.end(), d) != I.closing.end())
+      q[d] = I.open_q[d] + opt.open_jitter * U() * (I.close_q[d] - I.open_q[d]);
+    else
+      q[d] = m.mid()[d] + (U() - 0.5) * opt.abduction_spread * (m.upper[d] - m.lower[d]);
+  }
+  return {Pose{R, p - dir * dist - R * I.palm_point}, q, dir};
+}
+
+// Every closing joint steps toward its closing limit until the links it moves touch the object.
+void close_until_touch(const GraspSynthesizer::Impl& I, const HandModel& m, const SynthOptions& opt, const Pose& T,
+                       Eigen::VectorXd& q, const Sweep& sweep) {
+  const GraspEnergy& E = *I.energy;
+  const size_t L = m.links.size();
+  thread_local std::vector<char> active, link_hit;
+  active.assign(size_t(m.dof()), 0);
+  link_hit.assign(L, 0);
+  for (int d : I.closing) active[size_t(d)] = 1;
+  for (int step = 0; step < 2 * opt.close_steps; ++step) {
+    bool any = false;
+    for (int d : I.closing) {
+      if (!active[size_t(d)]) continue;
+      double inc = (I.close_q[d] - I.open_q[d]) / opt.close_steps;
+      double next = q[d] + inc;
+      if ((inc > 0 && next >= I.close_q[d]) || (inc < 0 && next <= I.close_q[d])) next = I.close_q[d], active[size_t(d)] = 0;
+      q[d] = next;
+      any = true;
+    }
+    if (!any) break;
+    sweep(T, q);
+    // Links whose capsule proxies now overlap another branch's: their joints stop too (fingers do not
+    // pass through each other while closing; refinement cannot untangle a crossing).
+    std::fill(link_hit.begin(), link_hit.end(), 0);
+    for (auto [i, j] : E.link_pairs()) {
+      const Capsule &A = E.capsules()[size_t(i)], &B = E.capsules()[size_t(j)];
+      const Pose &Pa = sweep.fk.link[size_t(A.link)], &Pb = sweep.fk.link[size_t(B.link)];
+      double s, t;
+      if (segment_closest(Pa * A.a, Pa * A.b, Pb * B.a, Pb * B.b, s, t) < A.radius + B.radius)
+        link_hit[size_t(A.link)] = link_hit[size_t(B.link)] = 1;
+    }
+    for (int d : I.closing) {
+      if (!active[size_t(d)] && q[d] != I.close_q[d]) continue;
+      double lo = INFINITY;
+      bool hit = false;
+      for (int li : I.moved_by[size_t(d)]) lo = std::min(lo, sweep.link_min[size_t(li)]), hit = hit || link_hit[size_t(li)];
+      if ((lo < opt.touch_distance || hit) && active[size_t(d)]) {
+        if (lo < 0 || hit) q[d] -= (I.close_q[d] - I.open_q[d]) / opt.close_steps;
+        active[size_t(d)] = 0;
+      }
+    }
+  }
+}
+
+// Why a refined candidate is rejected (its SynthStats counter), or nullptr when it is kept.
+int SynthStats::*rejection(const GraspSynthesizer::Impl& I, const HandModel& m, const object::ObjectModel& object,
+                           const SynthOptions& opt, const Pose& T, const Eigen::VectorXd& q, const Sweep& sweep) {
+  const auto& samples = I.energy->samples();
+  const size_t L = m.links.size();
+  if (-sweep(T, q) > opt.max_penetration) return &SynthStats::rejected_penetration;
+  if (I.depth->measure(T, q, {}, opt.check_penetration).depth > opt.check_penetration)
+    return &SynthStats::rejected_penetration;
+  int touching = 0;
+  double palm = INFINITY;
+  for (int digit = 0; digit < kDigits; ++digit) {
+    double lo = INFINITY;
+    for (size_t li = 0; li < L; ++li)
+      if (I.link_digit[li] == digit) lo = std::min(lo, sweep.link_min[li]);
+    if (digit == 0) palm = lo;
+    else touching += lo < opt.contact_distance;
+  }
+  if (touching < opt.min_fingers) return &SynthStats::rejected_no_contact;
+  if (opt.min_opposition > -1) {
+    // Object normals at each touching digit's (and the palm's) closest sample: some pair must oppose.
+    thread_local std::vector<double> best;
+    thread_local std::vector<Eigen::Vector3d> where;
+    best.assign(kDigits, INFINITY);
+    where.assign(kDigits, Eigen::Vector3d::Zero());
+    for (const auto& s : samples) {
+      Eigen::Vector3d y = sweep.fk.link[size_t(s.link)] * s.p;
+      int dg = I.link_digit[size_t(s.link)];
+      double v = object.sdf.sdf(y);
+      if (v < best[size_t(dg)]) best[size_t(dg)] = v, where[size_t(dg)] = y;
+    }
+    double lowest = 1;
+    Eigen::Vector3d g1, g2;
+    for (int a = 0; a < kDigits; ++a)
+      for (int b = a + 1; b < kDigits; ++b) {
+        if (best[size_t(a)] > opt.contact_distance || best[size_t(b)] > opt.contact_distance) continue;
+        object.sdf.sdf_and_smooth_grad(where[size_t(a)], g1);
+        object.sdf.sdf_and_smooth_grad(where[size_t(b)], g2);
+        lowest = std::min(lowest, g1.normalized().dot(g2.normalized()));
+      }
+    if (lowest > -opt.min_opposition) return &SynthStats::rejected_opposition;
+  }
+  if (palm > opt.max_palm_distance) return &SynthStats::rejected_palm;
+  if (I.self && I.self->collides(sweep.fk.link)) return &SynthStats::rejected_self;
+  {
+    Eigen::VectorXd outer = q;
+    for (int d : I.closing) outer[d] = q[d] + opt.sim_open_fraction * (I.open_q[d] - q[d]);
+    if (-sweep(T, outer) > opt.start_penetration) return &SynthStats::rejected_start;
+  }
+  return nullptr;
+}
+
+}  // namespace
+
 std::optional<grasps::GraspRecord> GraspSynthesizer::candidate(uint64_t seed, SynthStats* stats) const {
   const double cpu0 = thread_cpu();
   SynthStats st;
@@ -269,143 +420,27 @@ std::optional<grasps::GraspRecord> GraspSynthesizer::candidate(uint64_t seed, Sy
     if (stats) stats->add(st);
   };
   const Impl& I = *impl_;
-  const HandModel& m = model_;
   const GraspEnergy& E = *I.energy;
   std::mt19937_64 rng(seed);
-  auto U = [&] { return uniform01(rng); };
-
-  // Approach: surface point + outward normal, tilt, roll, palm distance.
-  const size_t k = size_t(rng() % object_.samples.size());
-  Eigen::Vector3d p(object_.samples.points[3 * k], object_.samples.points[3 * k + 1], object_.samples.points[3 * k + 2]);
-  Eigen::Vector3d n(object_.samples.normals[3 * k], object_.samples.normals[3 * k + 1], object_.samples.normals[3 * k + 2]);
-  if (!(n.norm() > 0.5)) n = (p - object_.mass.com).normalized();
-  n.normalize();
-  Eigen::Vector3d u = n.unitOrthogonal();
-  u = Eigen::AngleAxisd(2 * M_PI * U(), n) * u;
-  Eigen::Vector3d dir = Eigen::AngleAxisd(opt_.approach_tilt * std::sqrt(U()), u) * (-n);
-  Eigen::Matrix3d R = Eigen::AngleAxisd(2 * M_PI * U(), dir).toRotationMatrix() *
-                      Eigen::Quaterniond::FromTwoVectors(I.approach, dir).toRotationMatrix();
-  double dist = opt_.palm_distance_min + (opt_.palm_distance_max - opt_.palm_distance_min) * U();
-  Eigen::VectorXd q = I.open_q;
-  for (int d = 0; d < m.dof(); ++d) {
-    if (std::find(I.closing.begin(), I.closing.end(), d) != I.closing.end())
-      q[d] = I.open_q[d] + opt_.open_jitter * U() * (I.close_q[d] - I.open_q[d]);
-    else
-      q[d] = m.mid()[d] + (U() - 0.5) * opt_.abduction_spread * (m.upper[d] - m.lower[d]);
-  }
-  Pose T{R, p - dir * dist - R * I.palm_point};
-
+  Approach a = sample_approach(I, model_, object_, opt_, rng);
+  Pose T = a.T;
+  Eigen::VectorXd q = a.q;
   EnergyWorkspace& ws = thread_workspace();
-  const auto& samples = E.samples();
-  const size_t L = m.links.size();
   thread_local std::vector<double> link_min;
-  link_min.assign(L, INFINITY);
-  auto sweep = [&](const Pose& Tw, const Eigen::VectorXd& qq) {  // per-link closest approach
-    forward_kinematics(m, Tw, qq, ws.fk);
-    std::fill(link_min.begin(), link_min.end(), INFINITY);
-    double lo = INFINITY;
-    for (const auto& s : samples) {
-      double v = object_.sdf.sdf(ws.fk.link[size_t(s.link)] * s.p);
-      link_min[size_t(s.link)] = std::min(link_min[size_t(s.link)], v);
-      lo = std::min(lo, v);
-    }
-    return lo;
-  };
+  link_min.assign(model_.links.size(), INFINITY);
+  const Sweep sweep{model_, object_, E.samples(), ws.fk, link_min};
   // Back off along the approach until the open hand is free.
   double backed = 0;
   while (sweep(T, q) < 0) {
     if (backed >= opt_.max_backoff) return finish(&SynthStats::rejected_approach), std::nullopt;
-    T.t -= dir * 0.002;
+    T.t -= a.dir * 0.002;
     backed += 0.002;
   }
-  // Close: every closing joint steps toward its closing limit until the links it moves touch.
-  {
-    thread_local std::vector<char> active, link_hit;
-    active.assign(size_t(m.dof()), 0);
-    link_hit.assign(L, 0);
-    for (int d : I.closing) active[size_t(d)] = 1;
-    for (int step = 0; step < 2 * opt_.close_steps; ++step) {
-      bool any = false;
-      for (int d : I.closing) {
-        if (!active[size_t(d)]) continue;
-        double inc = (I.close_q[d] - I.open_q[d]) / opt_.close_steps;
-        double next = q[d] + inc;
-        if ((inc > 0 && next >= I.close_q[d]) || (inc < 0 && next <= I.close_q[d])) next = I.close_q[d], active[size_t(d)] = 0;
-        q[d] = next;
-        any = true;
-      }
-      if (!any) break;
-      sweep(T, q);
-      // Links whose capsule proxies now overlap another branch's: their joints stop too (fingers do not
-      // pass through each other while closing; refinement cannot untangle a crossing).
-      std::fill(link_hit.begin(), link_hit.end(), 0);
-      for (auto [i, j] : E.link_pairs()) {
-        const Capsule &A = E.capsules()[size_t(i)], &B = E.capsules()[size_t(j)];
-        const Pose &Pa = ws.fk.link[size_t(A.link)], &Pb = ws.fk.link[size_t(B.link)];
-        double s, t;
-        if (segment_closest(Pa * A.a, Pa * A.b, Pb * B.a, Pb * B.b, s, t) < A.radius + B.radius)
-          link_hit[size_t(A.link)] = link_hit[size_t(B.link)] = 1;
-      }
-      for (int d : I.closing) {
-        if (!active[size_t(d)] && q[d] != I.close_q[d]) continue;
-        double lo = INFINITY;
-        bool hit = false;
-        for (int li : I.moved_by[size_t(d)]) lo = std::min(lo, link_min[size_t(li)]), hit = hit || link_hit[size_t(li)];
-        if ((lo < opt_.touch_distance || hit) && active[size_t(d)]) {
-          if (lo < 0 || hit) q[d] -= (I.close_q[d] - I.open_q[d]) / opt_.close_steps;
-          active[size_t(d)] = 0;
-        }
-      }
-    }
-  }
+  close_until_touch(I, model_, opt_, T, q, sweep);
   double e = lm_refine(T, q, ws);
-  q = m.clamp(q);
+  q = model_.clamp(q);
   e = E.evaluate(T, q, ws, false);
-
-  // Rejection.
-  if (-sweep(T, q) > opt_.max_penetration) return finish(&SynthStats::rejected_penetration), std::nullopt;
-  if (I.depth->measure(T, q, {}, opt_.check_penetration).depth > opt_.check_penetration)
-    return finish(&SynthStats::rejected_penetration), std::nullopt;
-  int touching = 0;
-  double palm = INFINITY;
-  for (int digit = 0; digit < kDigits; ++digit) {
-    double lo = INFINITY;
-    for (size_t li = 0; li < L; ++li)
-      if (I.link_digit[li] == digit) lo = std::min(lo, link_min[li]);
-    if (digit == 0) palm = lo;
-    else touching += lo < opt_.contact_distance;
-  }
-  if (touching < opt_.min_fingers) return finish(&SynthStats::rejected_no_contact), std::nullopt;
-  if (opt_.min_opposition > -1) {
-    // Object normals at each touching digit's (and the palm's) closest sample: some pair must oppose.
-    thread_local std::vector<double> best;
-    thread_local std::vector<Eigen::Vector3d> where;
-    best.assign(kDigits, INFINITY);
-    where.assign(kDigits, Eigen::Vector3d::Zero());
-    for (const auto& s : samples) {
-      Eigen::Vector3d y = ws.fk.link[size_t(s.link)] * s.p;
-      int dg = I.link_digit[size_t(s.link)];
-      double v = object_.sdf.sdf(y);
-      if (v < best[size_t(dg)]) best[size_t(dg)] = v, where[size_t(dg)] = y;
-    }
-    double lowest = 1;
-    Eigen::Vector3d g1, g2;
-    for (int a = 0; a < kDigits; ++a)
-      for (int b = a + 1; b < kDigits; ++b) {
-        if (best[size_t(a)] > opt_.contact_distance || best[size_t(b)] > opt_.contact_distance) continue;
-        object_.sdf.sdf_and_smooth_grad(where[size_t(a)], g1);
-        object_.sdf.sdf_and_smooth_grad(where[size_t(b)], g2);
-        lowest = std::min(lowest, g1.normalized().dot(g2.normalized()));
-      }
-    if (lowest > -opt_.min_opposition) return finish(&SynthStats::rejected_opposition), std::nullopt;
-  }
-  if (palm > opt_.max_palm_distance) return finish(&SynthStats::rejected_palm), std::nullopt;
-  if (I.self && I.self->collides(ws.fk.link)) return finish(&SynthStats::rejected_self), std::nullopt;
-  {
-    Eigen::VectorXd outer = q;
-    for (int d : I.closing) outer[d] = q[d] + opt_.sim_open_fraction * (I.open_q[d] - q[d]);
-    if (-sweep(T, outer) > opt_.start_penetration) return finish(&SynthStats::rejected_start), std::nullopt;
-  }
+  if (auto reason = rejection(I, model_, object_, opt_, T, q, sweep)) return finish(reason), std::nullopt;
   grasps::GraspRecord rec;
   rec.hand = fh_.hand;
   rec.object = object_.name;
