@@ -100,8 +100,10 @@ std::string encode_grasp_set(const std::vector<GraspRecord>& records, GraspSetMa
   for (auto& n : names) payload.put_str(n);
   payload.put<uint64_t>(records.size());
   payload.put_raw(rec.bytes().data(), rec.bytes().size());
-  const std::string& raw = payload.bytes();
+  return seal_grasp_set(payload.bytes(), m);
+}
 
+std::string seal_grasp_set(std::string_view raw, const GraspSetManifest& m) {
   uLongf packed_len = compressBound(uLong(raw.size()));
   std::string packed(packed_len, '\0');
   if (compress2(reinterpret_cast<Bytef*>(packed.data()), &packed_len, reinterpret_cast<const Bytef*>(raw.data()),

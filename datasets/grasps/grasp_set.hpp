@@ -36,5 +36,8 @@ GraspSetManifest read_grasp_set_manifest(const std::filesystem::path& path);  //
 // In-memory forms behind the file functions.
 std::string encode_grasp_set(const std::vector<GraspRecord>& records, GraspSetManifest manifest);
 GraspSet decode_grasp_set(std::string_view bytes, const std::string& where);
+// The file around an encoded record payload, with `manifest` as given: compressed, checksummed. encode_grasp_set's
+// last step; the fuzz target reaches the record decoder through it (a mutated file mostly fails the checksum).
+std::string seal_grasp_set(std::string_view payload, const GraspSetManifest& manifest);
 
 }  // namespace funco::grasps
