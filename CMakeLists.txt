@@ -9,10 +9,25 @@ if(NOT CMAKE_BUILD_TYPE)
 endif()
 set(CMAKE_CXX_FLAGS_RELEASE "-O3 -march=native -DNDEBUG")
 set(CMAKE_CXX_FLAGS_RELWITHDEBINFO "-O2 -g -march=native -DNDEBUG")
+# The sanitizer build (`make test-asan`, the fuzz targets): every target instrumented, asserts on; without
+# -fno-sanitize-recover UBSan only prints and the test still passes.
+set(FUNCO_SANITIZE "" CACHE STRING "sanitizers for -fsanitize= (e.g. address,undefined); empty: none")
+if(FUNCO_SANITIZE)
+  set(CMAKE_CXX_FLAGS_DEBUG "-O1 -g")
+  add_compile_options(-fsanitize=${FUNCO_SANITIZE} -fno-sanitize-recover=all -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=${FUNCO_SANITIZE})
+endif()
+# `make fuzz` (clang): libFuzzer's coverage instrumentation in every library; tests/fuzz links the fuzzer itself.
+option(FUNCO_FUZZ "build the libFuzzer targets fuzz_<reader> (clang)" OFF)
+if(FUNCO_FUZZ)
+  add_compile_options(-fsanitize=fuzzer-no-link)
+endif()
 add_compile_options(-Wall -Wextra -Wno-unused-parameter)
 # GCC 12 reports "may be used uninitialized" inside its own AVX-512 intrinsics when Eigen inlines them
 # (GCC bug 105593): noise on every Eigen-heavy file.
-add_compile_options(-Wno-maybe-uninitialized)
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  add_compile_options(-Wno-maybe-uninitialized)
+endif()
 # The same bug as a definite -Wuninitialized in Eigen's vectorised exp/log (ops_elementwise.cpp only).
 set_source_files_properties(${CMAKE_SOURCE_DIR}/models/nn/ops_elementwise.cpp PROPERTIES COMPILE_OPTIONS -Wno-uninitialized)
 
