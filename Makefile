@@ -11,7 +11,7 @@ MODEL_CKPT := models/checkpoints/funco_cpu.ckpt
 comma := ,
 comma_list = $(subst $() ,$(comma),$(strip $(1)))
 
-.PHONY: all deps configure build test demo hands objects vqvae grasps grasps-refilter heldout grasps-stats grasps-robust baseline model-eval train train-union train-valid generate targets eval agreement agreement-set report bench clean
+.PHONY: all deps configure build test test-asan fuzz demo hands objects vqvae grasps grasps-refilter heldout grasps-stats grasps-robust baseline model-eval train train-union train-valid generate targets eval agreement agreement-set report bench clean
 
 all: build
 
@@ -28,6 +28,33 @@ build: deps configure
 
 test: build
 	cd $(BUILD) && ctest --output-on-failure -j$(JOBS) --timeout 900
+
+# The sanitizer build (docs/formats.md, "Sanitizers"): g++ with ASan and UBSan (-O1, asserts on) in ASAN_BUILD, and
+# the tests of ASAN_AREAS (tests/<area>, the areas whose libraries build fast) plus the fuzz replays, failing on the
+# first report. detect_leaks=0: OpenBLAS, OpenMP and Open MPI keep per-thread and global allocations to exit.
+ASAN_BUILD   ?= build-asan
+ASAN_AREAS   ?= core data nn dist
+ASAN_OPTIONS_ALL  := halt_on_error=1:abort_on_error=1:detect_leaks=0
+UBSAN_OPTIONS_ALL := halt_on_error=1:abort_on_error=1:print_stacktrace=1
+$(ASAN_BUILD)/CMakeCache.txt:
+	cmake -S . -B $(ASAN_BUILD) -DCMAKE_BUILD_TYPE=Debug -DFUNCO_SANITIZE=address,undefined
+test-asan: deps $(ASAN_BUILD)/CMakeCache.txt
+	ASAN_OPTIONS=$(ASAN_OPTIONS_ALL) cmake --build $(ASAN_BUILD) -j$(JOBS) --target $(ASAN_AREAS:%=test_%) $(FUZZ_READERS:%=fuzz_replay_%)
+	cd $(ASAN_BUILD) && ASAN_OPTIONS=$(ASAN_OPTIONS_ALL) UBSAN_OPTIONS=$(UBSAN_OPTIONS_ALL) \
+	  ctest --output-on-failure -j$(JOBS) --timeout 900 -L '^($(subst $() ,|,$(strip $(ASAN_AREAS) fuzz)))$$'
+
+# Fuzzing (tests/fuzz, docs/formats.md "Fuzzing"): the libFuzzer target of each reader, built by clang with ASan and
+# UBSan in FUZZ_BUILD, each run FUZZ_S seconds; `make test` runs their deterministic replays instead.
+FUZZ_S       ?= 60
+FUZZ_BUILD   ?= build-fuzz
+FUZZ_READERS ?= csv jsonl fgs pt checkpoint annotation manifest
+$(FUZZ_BUILD)/CMakeCache.txt:
+	CC=clang CXX=clang++ cmake -S . -B $(FUZZ_BUILD) -DCMAKE_BUILD_TYPE=Debug -DFUNCO_SANITIZE=address,undefined -DFUNCO_FUZZ=ON
+fuzz:
+	bash .ci/deps.sh --fuzz
+	$(MAKE) $(FUZZ_BUILD)/CMakeCache.txt
+	cmake --build $(FUZZ_BUILD) -j$(JOBS) --target $(FUZZ_READERS:%=fuzz_%)
+	bash tests/fuzz/run.sh $(FUZZ_BUILD) $(FUZZ_S) $(FUZZ_READERS)
 
 demo: build
 	$(RUN) demo --out out/demo

@@ -6,6 +6,8 @@ pkgs=(cmake g++ make pkg-config
       libgtest-dev libgmock-dev libbenchmark-dev libcli11-dev nlohmann-json3-dev libyaml-cpp-dev zlib1g-dev
       libopenmpi-dev openmpi-bin  # mpirun: data-parallel training (docs/scaling.md)
       chromium)  # the report's 3D page is tested in headless Chromium
+# `make fuzz` only (deps.sh --fuzz): clang with libFuzzer and the sanitizer runtimes, LLVM's OpenMP.
+[ "${1:-}" = --fuzz ] && pkgs+=(clang libclang-rt-14-dev libomp-14-dev)
 missing=()
 for p in "${pkgs[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

@@ -9,7 +9,7 @@ target_include_directories(funco_test_support PUBLIC ${CMAKE_SOURCE_DIR})
 
 file(GLOB areas LIST_DIRECTORIES true RELATIVE ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/*)
 foreach(area ${areas})
-  if(IS_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/${area} AND NOT area STREQUAL "support")
+  if(IS_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/${area} AND NOT area MATCHES "^(support|fuzz)$")
     file(GLOB srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${area}/*.cpp)
     if(srcs)
       add_executable(test_${area} ${srcs})
@@ -20,11 +20,14 @@ foreach(area ${areas})
         set(area_lib funco_stages)
       endif()
       target_link_libraries(test_${area} PRIVATE funco_test_support ${area_lib} GTest::gtest_main)
+      # The area as a label: `make test-asan` runs a subset of areas (ctest -L).
       gtest_discover_tests(test_${area} DISCOVERY_TIMEOUT 60
-                           PROPERTIES ENVIRONMENT "FUNCO_TEST_TMP=${CMAKE_BINARY_DIR}/test_tmp")
+                           PROPERTIES ENVIRONMENT "FUNCO_TEST_TMP=${CMAKE_BINARY_DIR}/test_tmp" LABELS ${area})
     endif()
   endif()
 endforeach()
+# The readers' fuzz targets and their replays (label fuzz).
+add_subdirectory(fuzz)
 
 # CLI contract: exit codes, --json results and error messages of the `funco` executable.
 set(cli ${CMAKE_CURRENT_SOURCE_DIR}/cli/expect_exit.sh)
