@@ -38,15 +38,17 @@ void VqVaeConfig::validate() const {
   if (encoder.mlp.size() > 64 || decoder.size() > 64) bad("encoder.mlp and decoder have at most 64 layers");
   for (int64_t w : encoder.mlp) if (w > 65536) bad("encoder.mlp widths must be <= 65536");
   for (int64_t w : decoder) if (w > 65536) bad("decoder widths must be <= 65536");
-  // A parameter count (weights of each layer chain plus the codebook) must stay below 2e9.
+  if (weight_count() > 2e9) bad("more than 2e9 parameters (widths, codebook_size or points_per_patch too large)");
+}
+
+double VqVaeConfig::weight_count() const {
   auto chain = [](int64_t in, const std::vector<int64_t>& widths, int64_t out) {
     double n = 0, prev = double(in);
     for (int64_t w : widths) n += prev * double(w), prev = double(w);
     return n + prev * double(out);
   };
-  const double params = chain(3, encoder.mlp, encoder.out) + chain(encoder.out + 3, decoder, 3 * points_per_patch) +
-                        double(codebook_size) * double(code_dim());
-  if (params > 2e9) bad("more than 2e9 parameters (widths, codebook_size or points_per_patch too large)");
+  return chain(3, encoder.mlp, encoder.out) + chain(encoder.out + 3, decoder, 3 * points_per_patch) +
+         double(codebook_size) * double(code_dim());
 }
 
 std::string VqVaeConfig::to_json() const {
@@ -232,7 +234,16 @@ void VqVae::save(const std::filesystem::path& path, const Adam* optim) const {
 
 std::unique_ptr<VqVae> VqVae::load(const std::filesystem::path& path) {
   Checkpoint ck = load_checkpoint(path);
-  auto m = std::make_unique<VqVae>(VqVaeConfig::from_json(ck.config, path.string()));
+  const VqVaeConfig cfg = VqVaeConfig::from_json(ck.config, path.string());
+  // The model is built only when the file holds at least the weights its config asks for: a config may claim up to
+  // 2e9 parameters, and a damaged one must not make the loader allocate gigabytes the file does not have.
+  double stored = 0;
+  for (auto& [name, t] : ck.tensors)
+    if (name.rfind("model.", 0) == 0) stored += double(t.numel());
+  if (cfg.weight_count() > stored)
+    fail_input(path.string(), "its VQ-VAE config needs at least " + std::to_string(int64_t(cfg.weight_count())) +
+                                  " weights, the checkpoint holds " + std::to_string(int64_t(stored)));
+  auto m = std::make_unique<VqVae>(cfg);
   load_model(ck, *m, path.string());
   return m;
 }

@@ -31,6 +31,7 @@ struct VqVaeConfig {
   int64_t code_dim() const { return encoder.out / code_groups; }
   int64_t patches() const { return encoder.centres; }
   void validate() const;  // throws std::invalid_argument naming the bad field
+  double weight_count() const;  // weights of the layers and the codebook (no biases): a lower bound of the parameters
   std::string to_json() const;
   // Parses to_json() text; throws InputError naming `where` on malformed or invalid configs.
   static VqVaeConfig from_json(const std::string& text, const std::string& where);

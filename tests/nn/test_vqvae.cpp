@@ -15,6 +15,7 @@
 #include "models/nn/vqvae.hpp"
 #include "pipeline/core/error.hpp"
 #include "tests/support/gradcheck.hpp"
+#include "tests/support/support.hpp"
 #include "training/checkpoint.hpp"
 
 using namespace funco::nn;
@@ -286,6 +287,19 @@ TEST(VqVae, HugeConfigsAreRefusedBeforeAllocating) {
       EXPECT_THAT(e.what(), ::testing::HasSubstr("ckpt meta: bad VQ-VAE config")) << key;
     }
   }
+}
+
+// A config within those bounds can still ask for 1.6e9 weights (6.4 GB); a checkpoint holding none is refused before
+// the model is built, not after allocating it (std::bad_alloc here, or gigabytes taken, before the fix).
+TEST(VqVae, LoadRefusesAConfigLargerThanItsWeights) {
+  VqVaeConfig big = tiny_config();
+  big.decoder = {40000, 40000};
+  Checkpoint ck;
+  ck.config = big.to_json();
+  const fs::path p = tmpdir() / "huge_config.ckpt";
+  save_checkpoint(p, ck);
+  funco::test::AddressSpaceLimit limit(size_t(512) << 20);
+  funco::test::expect_input_error([&] { VqVae::load(p); }, {"huge_config.ckpt", "weights, the checkpoint holds 0"});
 }
 
 TEST(VqVae, StraightThroughGradientsReachEncoderAndCodebook) {
