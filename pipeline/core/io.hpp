@@ -58,10 +58,13 @@ class BinReader {
     uint64_t n = get<uint64_t>();
     if (n > max_items || n * sizeof(T) > data_.size() - pos_) throw CorruptCache(where_ + ": array length out of range");
     std::vector<T> v(n);
-    std::memcpy(v.data(), take(n * sizeof(T)), n * sizeof(T));
+    get_raw(v.data(), n * sizeof(T));
     return v;
   }
-  void get_raw(void* p, size_t n) { std::memcpy(p, take(n), n); }
+  void get_raw(void* p, size_t n) {
+    const char* src = take(n);
+    if (n) std::memcpy(p, src, n);  // an empty vector's data() may be null: memcpy(nullptr, ..., 0) is undefined
+  }
   std::string get_str() {
     uint64_t n = get<uint64_t>();
     if (n > data_.size() - pos_) throw CorruptCache(where_ + ": string length out of range");
