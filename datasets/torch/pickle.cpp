@@ -74,6 +74,10 @@ class Unpickler {
         case FRAME: u<uint64_t>(); break;
         case STOP: {
           check_tree(top(), 0);  // still on the stack: a failure tears it down iteratively
+          // A cycle anywhere, even in a value that was popped, would never be freed (the destructor breaks cycles
+          // only after a failure, when nothing built here is returned): every list and dict is checked.
+          for (auto& v : made_) check_tree(v, 0);
+          succeeded_ = true;
           return pop();
         }
         case MARK: marks_.push_back(stack_.size()); break;
@@ -118,8 +122,8 @@ class Unpickler {
         case MEMOIZE: put(uint32_t(memo_.size())); break;
         case BINGET: get(u<uint8_t>()); break;
         case LONG_BINGET: get(u<uint32_t>()); break;
-        case EMPTY_DICT: push(PyValue::dict()); break;
-        case EMPTY_LIST: push(PyValue::list()); break;
+        case EMPTY_DICT: push(made(PyValue::dict())); break;
+        case EMPTY_LIST: push(made(PyValue::list())); break;
         case EMPTY_TUPLE: push(PyValue::tuple()); break;
         case TUPLE: push(PyValue::tuple(pop_mark())); break;
         case TUPLE1:
@@ -132,9 +136,9 @@ class Unpickler {
           push(PyValue::tuple(std::move(items)));
           break;
         }
-        case LIST: push(PyValue::list(pop_mark())); break;
+        case LIST: push(made(PyValue::list(pop_mark()))); break;
         case DICT: {
-          PyValue d = PyValue::dict();
+          PyValue d = made(PyValue::dict());
           set_items(d, pop_mark());
           push(d);
           break;
@@ -173,14 +177,14 @@ class Unpickler {
         }
         case REDUCE: {
           PyValue args = pop(), fn = pop();
-          push(call(fn, args));
+          push(made(call(fn, args)));
           break;
         }
         case NEWOBJ: {
           PyValue args = pop(), cls = pop();
           if (cls.kind() != PyValue::Kind::Global || cls.as_str() != "collections.OrderedDict")
             fail("NEWOBJ of unsupported class " + cls.repr());
-          push(call(cls, args));
+          push(made(call(cls, args)));
           break;
         }
         case BUILD: {
@@ -416,6 +420,12 @@ class Unpickler {
   // Rejects structures that refer to themselves or nest deeper than kMaxDepth (printing or writing them
   // would not end). Heights of checked containers are memoised, so shared sub-trees cost one visit.
   static constexpr int kMaxDepth = 512;
+  // Records a list or dict (whatever `v` is, it is passed on) so that the destructor can break the cycles it closes.
+  PyValue made(PyValue v) {
+    if (v.is_dict() || v.kind() == PyValue::Kind::List) made_.push_back(v);
+    return v;
+  }
+
   int check_tree(const PyValue& v, int depth) {
     if (depth > kMaxDepth) fail_at(pos_, "value nests deeper than " + std::to_string(kMaxDepth) + " levels");
     const void* id = nullptr;
@@ -438,10 +448,13 @@ class Unpickler {
   }
 
  public:
-  // Tears down whatever is left (after an error) without recursion, so a hostile, absurdly deep
-  // structure cannot overflow the stack while it is freed. Reference cycles are broken the same way.
+  // Tears down whatever is left without recursion, so a hostile, absurdly deep structure cannot overflow the stack
+  // while it is freed. After a failure nothing built here survives, so shared containers are emptied too: that
+  // breaks reference cycles (DUP or a memo reference can put a list inside itself), which would otherwise leak.
   ~Unpickler() {
     std::vector<PyValue> work;
+    for (auto& v : made_) work.push_back(std::move(v));
+    made_.clear();
     for (auto& v : stack_) work.push_back(std::move(v));
     for (auto& v : memo_) work.push_back(std::move(v));
     for (auto& [k, v] : sparse_memo_) work.push_back(std::move(v));
@@ -451,7 +464,7 @@ class Unpickler {
     while (!work.empty()) {
       PyValue v = std::move(work.back());
       work.pop_back();
-      v.release_children(work);
+      v.release_children(work, !succeeded_);
     }
   }
 
@@ -461,6 +474,8 @@ class Unpickler {
   const StorageLoader& load_;
   bool big_;
   size_t pos_ = 0, op_pos_ = 0;
+  bool succeeded_ = false;  // STOP reached and no cycle anywhere: the result (sharing containers with memo_) is returned
+  std::vector<PyValue> made_;  // every list and dict built: only they can close a cycle (tuples are immutable)
   std::vector<PyValue> stack_;
   std::vector<size_t> marks_;
   std::vector<PyValue> memo_;

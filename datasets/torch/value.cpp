@@ -257,12 +257,12 @@ size_t PyValue::size() const {
   }
 }
 
-void PyValue::release_children(std::vector<PyValue>& out) {
-  if (seq_ && seq_.use_count() == 1) {
+void PyValue::release_children(std::vector<PyValue>& out, bool shared) {
+  if (seq_ && (shared || seq_.use_count() == 1)) {
     for (auto& v : *seq_) out.push_back(std::move(v));
     seq_->clear();
   }
-  if (dict_ && dict_.use_count() == 1) {
+  if (dict_ && (shared || dict_.use_count() == 1)) {
     for (auto& [k, v] : dict_->items) {
       out.push_back(std::move(k));
       out.push_back(std::move(v));

@@ -133,9 +133,10 @@ class PyValue {
   void set(PyValue key, PyValue value);   // dict: insert or replace (keys: None/bool/int/float/str/tuple)
   const PyValue* find(std::string_view key) const;  // dict with str keys; nullptr when absent
   size_t size() const;                    // len() of list/tuple/dict/str
-  // If this value is the only owner of its container, moves the container's elements (and dict keys) to
-  // `out` and empties it. Lets a caller tear down a very deep tree iteratively instead of by recursion.
-  void release_children(std::vector<PyValue>& out);
+  // If this value is the only owner of its container (or `shared`), moves the container's elements (and dict keys)
+  // to `out` and empties it. Lets a caller tear down a very deep tree iteratively instead of by recursion; `shared`
+  // when no value of the tree survives, so that reference cycles are broken as well.
+  void release_children(std::vector<PyValue>& out, bool shared = false);
 
   // Python-like repr for keys in paths and messages (strings quoted, long containers abbreviated).
   std::string repr(size_t max_len = 60) const;

@@ -20,8 +20,10 @@ function(funco_fuzz_target name)
   add_executable(fuzz_replay_${name} ${name}.cpp replay.cpp ${F_SOURCES})
   target_link_libraries(fuzz_replay_${name} PRIVATE funco_fuzz_scratch ${F_LINKS})
   add_test(NAME fuzz.${name} COMMAND fuzz_replay_${name} --inputs ${replay_inputs} ${inputs})
-  set_tests_properties(fuzz.${name} PROPERTIES LABELS fuzz TIMEOUT 300
-                       ENVIRONMENT "FUNCO_TEST_TMP=${CMAKE_BINARY_DIR}/test_tmp")
+  # Leaks are findings here (in a sanitizer build): the readers keep nothing to exit. The unit tests run without
+  # leak detection (make test-asan: OpenBLAS, OpenMP and Open MPI do).
+  set_tests_properties(fuzz.${name} PROPERTIES LABELS fuzz TIMEOUT 300 ENVIRONMENT
+                       "FUNCO_TEST_TMP=${CMAKE_BINARY_DIR}/test_tmp;ASAN_OPTIONS=halt_on_error=1:abort_on_error=1:detect_leaks=1")
   if(FUNCO_FUZZ)
     add_executable(fuzz_${name} ${name}.cpp libfuzzer_main.cpp ${F_SOURCES})
     target_link_libraries(fuzz_${name} PRIVATE funco_fuzz_scratch ${F_LINKS})

@@ -124,9 +124,9 @@ class Mutator {
   std::mt19937_64 rng_{0x5eedf00d};
 };
 
-// What a crash handler can print: set before each input runs.
+// What a crash handler can print: set before each input runs (a copy: the handler may run after main returns).
 size_t g_index = 0;
-const char* g_from = "";
+char g_from[512] = "";
 
 void write_str(const char* s) { (void)!::write(2, s, std::strlen(s)); }
 
@@ -146,7 +146,7 @@ extern "C" void on_fatal(int sig) {
 // Runs one input; false (with the reason printed) when it is a finding.
 bool run(const Input& in, size_t index) {
   g_index = index;
-  g_from = in.from.c_str();
+  std::snprintf(g_from, sizeof g_from, "%s", in.from.c_str());
   try {
     if (funco::fuzz::fuzz_one(in.bytes) || !in.must_accept) return true;
     std::fprintf(stderr, "fuzz replay: seed %s is rejected by the reader (format changed? regenerate the seeds: "
