@@ -81,18 +81,16 @@ Eigen::Vector3d dof_velocity(const HandModel& m, const FkWorkspace& ws, int link
   return v;
 }
 
-}  // namespace
+struct Resolved {
+  const PartSpec* spec;
+  std::vector<int> links, region_links;
+  int frame_link;
+  Eigen::Matrix3d axes;  // canonical axes in frame_link coordinates
+};
 
-FunctionalHand build_functional(const HandModel& m, const Annotation& a, const FunctionalOptions& opt) {
-  FunctionalHand fh;
-  fh.hand = a.hand;
-  fh.right_handed = a.right_handed;
-  fh.options = opt;
-  fh.slot_part.fill(-1);
-  fh.q_canon = m.clamp(Eigen::VectorXd::Zero(m.dof()));
-  FkWorkspace ws(m);
-  forward_kinematics(m, Pose::identity(), fh.q_canon, ws);
-
+// The annotated parts with their links looked up and checked (unknown or reused links, frame link, parallel axes);
+// the wrist first.
+std::vector<Resolved> resolve_parts(const HandModel& m, const Annotation& a) {
   auto link_of = [&](const PartSpec& p, const std::string& name, const std::string& field) {
     int k = m.link_index(name);
     if (k < 0)
@@ -103,13 +101,6 @@ FunctionalHand build_functional(const HandModel& m, const Annotation& a, const F
     return k;
   };
 
-  // 1. Resolve and check the annotated parts.
-  struct Resolved {
-    const PartSpec* spec;
-    std::vector<int> links, region_links;
-    int frame_link;
-    Eigen::Matrix3d axes;  // canonical axes in frame_link coordinates
-  };
   std::vector<Resolved> res;
   std::map<int, std::string> owner;  // link -> slot name
   std::set<int> used_slots;
@@ -139,8 +130,11 @@ FunctionalHand build_functional(const HandModel& m, const Annotation& a, const F
     res.push_back(r);
   }
   if (res.empty() || res[0].spec->slot != 0) fail_input(a.file.string(), "wrist: missing");
+  return res;
+}
 
-  // 2. Kinematic order: every finger part hangs below the wrist; within a digit parts follow the chain.
+// Kinematic order: every finger part hangs below the wrist; within a digit parts follow the chain.
+void check_kinematic_order(const HandModel& m, const std::vector<Resolved>& res) {
   for (size_t i = 1; i < res.size(); ++i) {
     const PartSpec& p = *res[i].spec;
     if (!is_ancestor(m, res[0].frame_link, res[i].frame_link))
@@ -151,54 +145,58 @@ FunctionalHand build_functional(const HandModel& m, const Annotation& a, const F
         !(is_ancestor(m, res[i - 1].frame_link, res[i].frame_link) && (res[i - 1].frame_link != res[i].frame_link || shares_frame)))
       fail_input(p.where, std::string("parts out of kinematic order: must be downstream of part ") + slots()[prev.slot].name);
   }
+}
 
-  // 2b. The forward axes against the kinematics (open pose): down a finger each part's frame link sits beyond the
-  // previous one's, so a part's forward must point from its frame toward the next part's (and the last part's
-  // from the previous one's; cosine >= 0.58 on the shipped hands). Below, the wrist's.
-  {
-    auto origin = [&](const Resolved& r) { return ws.link[r.frame_link].t; };
-    auto forward = [&](const Resolved& r) { return Eigen::Vector3d(ws.link[r.frame_link].R * r.axes.col(0)); };
-    Eigen::Vector3d thumb_base = Eigen::Vector3d::Zero(), bases = Eigen::Vector3d::Zero();  // bases: the other digits'
-    bool has_thumb = false;
-    int n_bases = 0;
-    for (size_t i = 1; i < res.size(); ++i) {
-      const Digit digit = slots()[res[i].spec->slot].digit;
-      const bool first = slots()[res[i - 1].spec->slot].digit != digit;  // res[0] is the wrist
-      if (first && digit == Digit::Thumb) thumb_base = origin(res[i]), has_thumb = true;
-      else if (first) bases += origin(res[i]), ++n_bases;
-      // The segment this part spans: to the next part of its digit, or from the previous one for the last part.
-      const Resolved* from = &res[i];
-      const Resolved* to = nullptr;
-      if (i + 1 < res.size() && slots()[res[i + 1].spec->slot].digit == digit) to = &res[i + 1];
-      else if (!first) from = &res[i - 1], to = &res[i];
-      if (!to) continue;
-      const Eigen::Vector3d seg = origin(*to) - origin(*from);
-      if (seg.norm() < 0.005) continue;  // frames (nearly) coincide: no direction to compare with
-      const double cosv = forward(res[i]).dot(seg.normalized());
-      if (cosv < 0.3)
-        fail_input(res[i].spec->where,
-                   "forward: should point down the finger, from " + m.links[from->frame_link].name + " toward " +
-                       m.links[to->frame_link].name + ", but its cosine with that direction is " + strprintf("%.2f", cosv) +
-                       (cosv < -0.5 ? " (flip its sign)" : " (is it the closing axis, or the axis of another link's frame?)"));
-    }
-    // The wrist's forward points from the thumb's base toward the other digits' bases: up the palm on a hand,
-    // across it on a gripper (cosine >= 0.83 on the nine shipped hands). Without a thumb, from the palm's middle
-    // (the centre of the wrist links' geometry box) toward the digits' bases.
-    Eigen::AlignedBox3d palm;
-    for (int k : res[0].links)
-      for (const auto& v : m.links[size_t(k)].geometry().vertices) palm.extend(ws.link[size_t(k)] * v);
-    if (n_bases > 0 && (has_thumb || !palm.isEmpty())) {
-      const Eigen::Vector3d d = bases / n_bases - (has_thumb ? thumb_base : palm.center());
-      const double cosv = d.norm() > 1e-6 ? forward(res[0]).dot(d.normalized()) : 1;
-      if (cosv < 0.3)
-        fail_input(res[0].spec->where, std::string("forward: should point from ") +
-                                           (has_thumb ? "the thumb's base" : "the palm's middle") +
-                                           " toward the other fingers' bases, but its cosine with that direction is " +
-                                           strprintf("%.2f", cosv) + (cosv < -0.5 ? " (flip its sign)" : ""));
-    }
+// The forward axes against the kinematics (open pose): down a finger each part's frame link sits beyond the
+// previous one's, so a part's forward must point from its frame toward the next part's (and the last part's
+// from the previous one's; cosine >= 0.58 on the shipped hands). Below, the wrist's.
+void check_forward_axes(const HandModel& m, const FkWorkspace& ws, const std::vector<Resolved>& res) {
+  auto origin = [&](const Resolved& r) { return ws.link[r.frame_link].t; };
+  auto forward = [&](const Resolved& r) { return Eigen::Vector3d(ws.link[r.frame_link].R * r.axes.col(0)); };
+  Eigen::Vector3d thumb_base = Eigen::Vector3d::Zero(), bases = Eigen::Vector3d::Zero();  // bases: the other digits'
+  bool has_thumb = false;
+  int n_bases = 0;
+  for (size_t i = 1; i < res.size(); ++i) {
+    const Digit digit = slots()[res[i].spec->slot].digit;
+    const bool first = slots()[res[i - 1].spec->slot].digit != digit;  // res[0] is the wrist
+    if (first && digit == Digit::Thumb) thumb_base = origin(res[i]), has_thumb = true;
+    else if (first) bases += origin(res[i]), ++n_bases;
+    // The segment this part spans: to the next part of its digit, or from the previous one for the last part.
+    const Resolved* from = &res[i];
+    const Resolved* to = nullptr;
+    if (i + 1 < res.size() && slots()[res[i + 1].spec->slot].digit == digit) to = &res[i + 1];
+    else if (!first) from = &res[i - 1], to = &res[i];
+    if (!to) continue;
+    const Eigen::Vector3d seg = origin(*to) - origin(*from);
+    if (seg.norm() < 0.005) continue;  // frames (nearly) coincide: no direction to compare with
+    const double cosv = forward(res[i]).dot(seg.normalized());
+    if (cosv < 0.3)
+      fail_input(res[i].spec->where,
+                 "forward: should point down the finger, from " + m.links[from->frame_link].name + " toward " +
+                     m.links[to->frame_link].name + ", but its cosine with that direction is " + strprintf("%.2f", cosv) +
+                     (cosv < -0.5 ? " (flip its sign)" : " (is it the closing axis, or the axis of another link's frame?)"));
   }
+  // The wrist's forward points from the thumb's base toward the other digits' bases: up the palm on a hand,
+  // across it on a gripper (cosine >= 0.83 on the nine shipped hands). Without a thumb, from the palm's middle
+  // (the centre of the wrist links' geometry box) toward the digits' bases.
+  Eigen::AlignedBox3d palm;
+  for (int k : res[0].links)
+    for (const auto& v : m.links[size_t(k)].geometry().vertices) palm.extend(ws.link[size_t(k)] * v);
+  if (n_bases > 0 && (has_thumb || !palm.isEmpty())) {
+    const Eigen::Vector3d d = bases / n_bases - (has_thumb ? thumb_base : palm.center());
+    const double cosv = d.norm() > 1e-6 ? forward(res[0]).dot(d.normalized()) : 1;
+    if (cosv < 0.3)
+      fail_input(res[0].spec->where, std::string("forward: should point from ") +
+                                         (has_thumb ? "the thumb's base" : "the palm's middle") +
+                                         " toward the other fingers' bases, but its cosine with that direction is " +
+                                         strprintf("%.2f", cosv) + (cosv < -0.5 ? " (flip its sign)" : ""));
+  }
+}
 
-  // 3. Parts of the functional hand: annotated parts (FPA) or one node per link with geometry (no-FPA).
+// The graph's nodes: the annotated parts (FPA) or one node per link with geometry (no-FPA), each with the canonical
+// axes of the annotated part that owns it.
+std::vector<Resolved> graph_nodes(const HandModel& m, const FkWorkspace& ws, const std::vector<Resolved>& res,
+                                  const FunctionalOptions& opt) {
   std::vector<Resolved> nodes;
   if (opt.fpa) {
     nodes = res;
@@ -220,45 +218,11 @@ FunctionalHand build_functional(const HandModel& m, const Annotation& a, const F
       nodes.push_back(n);
     }
   }
+  return nodes;
+}
 
-  for (size_t i = 0; i < nodes.size(); ++i) {
-    const Resolved& r = nodes[i];
-    FunctionalPart part;
-    part.slot = opt.fpa ? r.spec->slot : int(i);
-    const SlotInfo& si = slots()[r.spec->slot];
-    part.name = opt.fpa ? si.name : m.links[r.frame_link].name;
-    part.type = si.type;
-    part.digit = si.digit;
-    part.links = r.links;
-    part.frame_link = r.frame_link;
-    RegionSpec spec = r.spec->region;
-    if (!opt.fpa) spec = RegionSpec{{}, "any", -1, 0, 1};  // whole-link surfaces
-    Region reg = select_region(m, ws, r.frame_link, opt.fpa ? r.region_links : r.links, spec, r.axes,
-                               opt.cloud_points, opt.seed + 7919 * i);
-    double wsum = 0;
-    for (float w : reg.w) wsum += w;
-    if (reg.p.empty() || wsum <= 0)
-      fail_input(r.spec->where, reg.p.empty() ? "region: its links have no geometry (set region.links)"
-                                              : "region: selects no surface points (loosen facing/min_cos/along)");
-    Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
-    for (size_t k = 0; k < reg.p.size(); ++k) centroid += double(reg.w[k]) * reg.p[k];
-    part.local.R = opt.cfa ? r.axes : Eigen::Matrix3d::Identity();
-    part.local.t = centroid;
-    part.closing_link = r.axes.col(1);
-    Pose inv = part.local.inverse();
-    for (size_t k = 0; k < reg.p.size(); ++k) {
-      part.cloud.push_back(inv * reg.p[k]);
-      part.normals.push_back(inv.R * reg.n[k]);
-      part.extents = part.extents.cwiseMax(part.cloud.back().cwiseAbs());
-    }
-    part.region_weight = reg.w;
-    if (!opt.fpa) part.type = PartType::Wrist, part.digit = Digit::Wrist;  // generic labels
-    fh.parts.push_back(std::move(part));
-    if (opt.fpa) fh.slot_part[fh.parts.back().slot] = int(i);
-    else fh.slot_part[i] = int(i);
-  }
-
-  // 4. Graph: parent = part owning the nearest ancestor link; dofs = joints between the two.
+// Graph: parent = part owning the nearest ancestor link; dofs = joints between the two; all-pairs hop counts.
+void build_graph(const HandModel& m, FunctionalHand& fh) {
   std::map<int, int> link_part;
   for (size_t i = 0; i < fh.parts.size(); ++i)
     for (int k : fh.parts[i].links) link_part[k] = int(i);
@@ -289,8 +253,12 @@ FunctionalHand build_functional(const HandModel& m, const Annotation& a, const F
           if (from == u && fh.hops(s, to) < 0) fh.hops(s, to) = fh.hops(s, u) + 1, bfs.push(to);
     }
   }
+}
 
-  // 5. Closing rule per dof, from the annotated closing axes (independent of the ablation switches).
+// Closing rule per dof, from the annotated closing axes (independent of the ablation switches); a part whose closing
+// axis disagrees with the others the joint moves, or with the palm side, is an error naming it.
+void derive_closing_rule(const HandModel& m, const FkWorkspace& ws, const std::vector<Resolved>& res,
+                         const FunctionalOptions& opt, FunctionalHand& fh) {
   fh.roles.assign(m.dof(), JointRole{});
   Eigen::Vector3d palm_closing = ws.link[res[0].frame_link].R * res[0].axes.col(1);
   std::set<const PartSpec*> palm_checked;  // parts that decided a closing joint
@@ -363,6 +331,63 @@ FunctionalHand build_functional(const HandModel& m, const Annotation& a, const F
                                          " finger parts that close point away from this palm side; flip the wrist's closing");
     fail_input(away.front()->where, "closing: points away from the palm (closing of the wrist part); flip its sign");
   }
+}
+
+}  // namespace
+
+FunctionalHand build_functional(const HandModel& m, const Annotation& a, const FunctionalOptions& opt) {
+  FunctionalHand fh;
+  fh.hand = a.hand;
+  fh.right_handed = a.right_handed;
+  fh.options = opt;
+  fh.slot_part.fill(-1);
+  fh.q_canon = m.clamp(Eigen::VectorXd::Zero(m.dof()));
+  FkWorkspace ws(m);
+  forward_kinematics(m, Pose::identity(), fh.q_canon, ws);
+
+  const std::vector<Resolved> res = resolve_parts(m, a);
+  check_kinematic_order(m, res);
+  check_forward_axes(m, ws, res);
+  // The parts: each node's interaction region, canonical frame and cloud in that frame.
+  const std::vector<Resolved> nodes = graph_nodes(m, ws, res, opt);
+  for (size_t i = 0; i < nodes.size(); ++i) {
+    const Resolved& r = nodes[i];
+    FunctionalPart part;
+    part.slot = opt.fpa ? r.spec->slot : int(i);
+    const SlotInfo& si = slots()[r.spec->slot];
+    part.name = opt.fpa ? si.name : m.links[r.frame_link].name;
+    part.type = si.type;
+    part.digit = si.digit;
+    part.links = r.links;
+    part.frame_link = r.frame_link;
+    RegionSpec spec = r.spec->region;
+    if (!opt.fpa) spec = RegionSpec{{}, "any", -1, 0, 1};  // whole-link surfaces
+    Region reg = select_region(m, ws, r.frame_link, opt.fpa ? r.region_links : r.links, spec, r.axes,
+                               opt.cloud_points, opt.seed + 7919 * i);
+    double wsum = 0;
+    for (float w : reg.w) wsum += w;
+    if (reg.p.empty() || wsum <= 0)
+      fail_input(r.spec->where, reg.p.empty() ? "region: its links have no geometry (set region.links)"
+                                              : "region: selects no surface points (loosen facing/min_cos/along)");
+    Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+    for (size_t k = 0; k < reg.p.size(); ++k) centroid += double(reg.w[k]) * reg.p[k];
+    part.local.R = opt.cfa ? r.axes : Eigen::Matrix3d::Identity();
+    part.local.t = centroid;
+    part.closing_link = r.axes.col(1);
+    Pose inv = part.local.inverse();
+    for (size_t k = 0; k < reg.p.size(); ++k) {
+      part.cloud.push_back(inv * reg.p[k]);
+      part.normals.push_back(inv.R * reg.n[k]);
+      part.extents = part.extents.cwiseMax(part.cloud.back().cwiseAbs());
+    }
+    part.region_weight = reg.w;
+    if (!opt.fpa) part.type = PartType::Wrist, part.digit = Digit::Wrist;  // generic labels
+    fh.parts.push_back(std::move(part));
+    if (opt.fpa) fh.slot_part[fh.parts.back().slot] = int(i);
+    else fh.slot_part[i] = int(i);
+  }
+  build_graph(m, fh);
+  derive_closing_rule(m, ws, res, opt, fh);
   return fh;
 }
 
