@@ -15,6 +15,7 @@
 #include "models/render/canvas.hpp"
 #include "models/hand/grasp_gltf.hpp"
 #include "pipeline/cli/command.hpp"
+#include "pipeline/core/format.hpp"
 #include "pipeline/core/io.hpp"
 #include "datasets/grasps/text_io.hpp"
 #include "datasets/object/split.hpp"
@@ -77,9 +78,12 @@ void generated_section(const Globals& g, const fs::path& data, const fs::path& d
     results.push_back(dir / (std::string(stem) + ".eval.json"));
     write_file_atomic(results.back(), ev.doc.dump(1) + "\n");
     verdicts << "\n- " << label << ": ";
+    auto percent = [](const nlohmann::json& v) { return v.is_number() ? strprintf("%.1f %%", 100 * v.get<double>()) : std::string("n/a"); };
     for (auto& [hand, h] : ev.doc["per_hand"].items())
-      verdicts << hand << " " << h["success"].dump() << " (protocol only, not physically valid: "
-               << h["success_protocol_only"].dump() << "; median depth " << h["penetration_mm"]["median"].dump() << " mm); ";
+      verdicts << hand << " " << percent(h["success"]) << " (protocol only, not physically valid: "
+               << percent(h["success_protocol_only"]) << "; median depth "
+               << (h["penetration_mm"]["median"].is_number() ? strprintf("%.2f mm", h["penetration_mm"]["median"].get<double>()) : "n/a")
+               << "); ";
     js[stem] = {{"grasps", grasps_file.string()}, {"object", object}, {"per_hand", ev.doc["per_hand"]}};
   }
   eval::ReportOptions ro;
