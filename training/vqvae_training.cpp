@@ -15,17 +15,19 @@ void save_vqvae(const std::filesystem::path& path, const VqVae& model, const Ada
   save_training_state(path, model.config().to_json(), model, optim);
 }
 
+void check_vqvae_weights(const VqVaeConfig& cfg, const Checkpoint& ck, const std::string& prefix, const std::string& where) {
+  double stored = 0;
+  for (auto& [name, t] : ck.tensors)
+    if (name.rfind(prefix, 0) == 0) stored += double(t.numel());
+  if (cfg.weight_count() > stored)
+    fail_input(where, "its VQ-VAE config needs at least " + std::to_string(int64_t(cfg.weight_count())) +
+                          " weights, the checkpoint holds " + std::to_string(int64_t(stored)));
+}
+
 std::unique_ptr<VqVae> load_vqvae(const std::filesystem::path& path) {
   Checkpoint ck = load_checkpoint(path);
   const VqVaeConfig cfg = VqVaeConfig::from_json(ck.config, path.string());
-  // The model is built only when the file holds at least the weights its config asks for: a config may claim up to
-  // 2e9 parameters, and a damaged one must not make the loader allocate gigabytes the file does not have.
-  double stored = 0;
-  for (auto& [name, t] : ck.tensors)
-    if (name.rfind("model.", 0) == 0) stored += double(t.numel());
-  if (cfg.weight_count() > stored)
-    fail_input(path.string(), "its VQ-VAE config needs at least " + std::to_string(int64_t(cfg.weight_count())) +
-                                  " weights, the checkpoint holds " + std::to_string(int64_t(stored)));
+  check_vqvae_weights(cfg, ck, "model.", path.string());
   auto m = std::make_unique<VqVae>(cfg);
   load_model(ck, *m, path.string());
   return m;

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "models/nn/vqvae.hpp"
+#include "training/checkpoint.hpp"
 #include "training/optim.hpp"
 
 namespace funco::nn {
@@ -48,5 +49,8 @@ VqTrainResult train_vqvae(const std::vector<Tensor>& clouds, const VqVaeConfig& 
 void save_vqvae(const std::filesystem::path& path, const VqVae& model, const Adam* optim = nullptr);
 // InputError naming the file for a missing, damaged or mismatched checkpoint.
 std::unique_ptr<VqVae> load_vqvae(const std::filesystem::path& path);
+// InputError naming `where` when ck's tensors under `prefix` hold fewer weights than cfg asks for: called before the
+// model is built, since a config may claim up to 2e9 parameters the file does not have.
+void check_vqvae_weights(const VqVaeConfig& cfg, const Checkpoint& ck, const std::string& prefix, const std::string& where);
 
 }  // namespace funco::nn

@@ -1,6 +1,7 @@
 #include "models/funco/checkpoint.hpp"
 
 #include "pipeline/core/error.hpp"
+#include "training/vqvae_training.hpp"
 
 namespace funco::model {
 
@@ -36,7 +37,9 @@ LoadedFunco load_funco_checkpoint(const std::filesystem::path& path) {
   out.meta = j.value("meta", nlohmann::json::object());
   out.model = std::make_unique<FuncoModel>(out.config);
   nn::load_model(out.raw, *out.model, where);
-  out.vqvae = std::make_unique<nn::VqVae>(nn::VqVaeConfig::from_json(j["vqvae"].dump(), where));
+  const nn::VqVaeConfig vq_config = nn::VqVaeConfig::from_json(j["vqvae"].dump(), where);
+  nn::check_vqvae_weights(vq_config, out.raw, "vqvae.", where + " (embedded VQ-VAE)");
+  out.vqvae = std::make_unique<nn::VqVae>(vq_config);
   nn::Checkpoint vq;  // the embedded encoder's tensors under the names load_model expects
   for (auto& [n, t] : out.raw.tensors)
     if (n.rfind("vqvae.", 0) == 0) vq.tensors.emplace_back("model." + n.substr(6), t);

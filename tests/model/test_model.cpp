@@ -275,6 +275,24 @@ TEST(ModelCheckpoint, RoundTripAndTruncation) {
   funco::test::expect_input_error([&] { load_funco_checkpoint(dir / "other.ckpt"); }, {"other.ckpt", "not a FunCo"});
 }
 
+// The embedded encoder's config is checked against its stored weights before the encoder is built: a config within
+// its bounds can ask for 1.6e9 weights (6.4 GB; std::bad_alloc under the limit before the check).
+TEST(ModelCheckpoint, AnEmbeddedVqVaeConfigLargerThanItsWeightsIsRefusedBeforeBuilding) {
+  FuncoModel model(tiny_config());
+  nn::VqVaeConfig vc;
+  nn::VqVae vq(vc);
+  fs::path dir = make_temp_dir("model_ckpt_big_vq");
+  save_funco_checkpoint(dir / "m.ckpt", model, vq, nullptr, {});
+  nn::Checkpoint ck = nn::load_checkpoint(dir / "m.ckpt");
+  nlohmann::json j = nlohmann::json::parse(ck.config);
+  j["vqvae"]["decoder"] = {40000, 40000};
+  ck.config = j.dump();
+  nn::save_checkpoint(dir / "big_vq.ckpt", ck);
+  funco::test::AddressSpaceLimit limit(size_t(512) << 20);
+  funco::test::expect_input_error([&] { load_funco_checkpoint(dir / "big_vq.ckpt"); },
+                                  {"big_vq.ckpt (embedded VQ-VAE)", "weights, the checkpoint holds"});
+}
+
 TEST(ModelCheckpoint, AverageIsTheElementwiseMean) {
   FuncoConfig cfg = tiny_config();
   FuncoModel a(cfg), b(cfg);
