@@ -151,9 +151,7 @@ GenerateSession::~GenerateSession() = default;
 static std::string best_of_suffix(int k) { return k > 1 ? "+best" + std::to_string(k) : ""; }
 
 // Best of K: candidate i + k n (k < K) competes for slot i; the lowest energy wins.
-static void keep_best(const LoadedHand& hand, const object::ObjectModel& object, const GenerateOptions& opt,
-                      GenerateResult& r, int jobs) {
-  const std::vector<double> energy = grasp_energies(hand, object, r.grasps, jobs);
+static void keep_best(const std::vector<double>& energy, const GenerateOptions& opt, GenerateResult& r) {
   const size_t n = size_t(opt.n);
   std::vector<grasps::GraspRecord> kept;
   std::vector<double> kept_rms;
@@ -189,8 +187,12 @@ GenerateResult GenerateSession::run(const GenerateOptions& opt) {
   if (opt.refinement != GenerateOptions::Refinement::none) {
     if (!obj.model) fail_input(refinement_suffix(opt.refinement).replace(0, 1, "--"), "needs --object (the object's SDF), not --cloud");
     auto t0 = std::chrono::steady_clock::now();
-    refine_grasps(hand.loaded, *obj.model, opt.refinement, r.grasps, impl_->jobs);
-    if (opt.best_of > 1) keep_best(hand.loaded, *obj.model, opt, r, impl_->jobs);
+    // The default-weight synthesiser, built once: --refine's first LM and --best-of's ranking.
+    std::optional<synth::GraspSynthesizer> full;
+    if (opt.refinement == GenerateOptions::Refinement::full || opt.best_of > 1)
+      full.emplace(hand.loaded.model, hand.loaded.functional, *obj.model, synth::SynthOptions{});
+    refine_grasps(hand.loaded, *obj.model, opt.refinement, r.grasps, impl_->jobs, full ? &*full : nullptr);
+    if (opt.best_of > 1) keep_best(grasp_energies(*full, r.grasps, impl_->jobs), opt, r);
     r.timing.ik += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   }
   if (!opt.out.empty()) write_hand_grasps(opt.out, r.grasps, impl_->data_dir);
@@ -209,28 +211,29 @@ std::string method_suffix(const GenerateOptions& opt) {
   return refinement_suffix(opt.refinement) + best_of_suffix(opt.best_of);
 }
 
-std::vector<double> grasp_energies(const LoadedHand& hand, const object::ObjectModel& object,
-                                   const std::vector<grasps::GraspRecord>& records, int jobs) {
-  const synth::GraspSynthesizer synth(hand.model, hand.functional, object, synth::SynthOptions{});
+std::vector<double> grasp_energies(const synth::GraspSynthesizer& scorer, const std::vector<grasps::GraspRecord>& records,
+                                   int jobs) {
   std::vector<double> energy(records.size());
   parallel_for(records.size(), jobs, [&](size_t i) {
-    auto ws = synth.energy().workspace();
-    energy[i] = synth.energy().evaluate(Pose::from(records[i].T_w), records[i].q, ws, false);
+    auto ws = scorer.energy().workspace();
+    energy[i] = scorer.energy().evaluate(Pose::from(records[i].T_w), records[i].q, ws, false);
   });
   return energy;
 }
 
 void refine_grasps(const LoadedHand& hand, const object::ObjectModel& object, GenerateOptions::Refinement r,
-                   std::vector<grasps::GraspRecord>& records, int jobs) {
+                   std::vector<grasps::GraspRecord>& records, int jobs, const synth::GraspSynthesizer* full) {
   if (r == GenerateOptions::Refinement::none) return;
   // Both end with the clearing LM (no pull toward contacts), so what the contact term left inside is pushed out too.
   synth::SynthOptions clear_options;
   clear_options.weights.contact = clear_options.weights.force_closure = 0;
   const synth::GraspSynthesizer clear(hand.model, hand.functional, object, clear_options);
-  std::optional<synth::GraspSynthesizer> full;
-  if (r == GenerateOptions::Refinement::full) full.emplace(hand.model, hand.functional, object, synth::SynthOptions{});
+  std::optional<synth::GraspSynthesizer> own;
+  const synth::GraspSynthesizer* first = nullptr;  // --refine's LM on the whole (default-weight) energy
+  if (r == GenerateOptions::Refinement::full)
+    first = full ? full : &own.emplace(hand.model, hand.functional, object, synth::SynthOptions{});
   // One pass per synthesiser: a thread's LM workspace belongs to one of them (alternating would rebuild it per grasp).
-  if (full) parallel_for(records.size(), jobs, [&](size_t i) { records[i] = full->refine(records[i], kSurfaceRounds); });
+  if (first) parallel_for(records.size(), jobs, [&](size_t i) { records[i] = first->refine(records[i], kSurfaceRounds); });
   parallel_for(records.size(), jobs, [&](size_t i) {
     records[i] = clear.refine(records[i], kSurfaceRounds);
     records[i].method += refinement_suffix(r);

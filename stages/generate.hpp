@@ -14,6 +14,10 @@
 #include "models/object/object_model.hpp"
 #include "models/nn/tensor.hpp"
 
+namespace funco::synth {
+class GraspSynthesizer;
+}  // namespace funco::synth
+
 namespace funco {
 
 struct GenerateOptions {
@@ -53,13 +57,16 @@ std::string refinement_suffix(GenerateOptions::Refinement r);
 // What the options append to the records' method: the refinement's suffix, then "+bestK" for best_of = K > 1.
 std::string method_suffix(const GenerateOptions& opt);
 
-// The synthesiser's energy (GraspEnergy, default weights) of each record on the object; `jobs` threads.
-std::vector<double> grasp_energies(const LoadedHand& hand, const object::ObjectModel& object,
-                                   const std::vector<grasps::GraspRecord>& records, int jobs);
+// The energy of each record under `scorer`'s GraspEnergy (best-of ranks by a synthesiser with the default
+// SynthOptions); `jobs` threads.
+std::vector<double> grasp_energies(const synth::GraspSynthesizer& scorer, const std::vector<grasps::GraspRecord>& records,
+                                   int jobs);
 
-// Applies the refinement to each record (its method gets the suffix); `jobs` threads.
+// Applies the refinement to each record (its method gets the suffix); `jobs` threads. `full`: the default-weight
+// synthesiser of --refine's first LM when the caller has built one (it takes ~0.03-0.4 s per hand x object), else
+// it is built here.
 void refine_grasps(const LoadedHand& hand, const object::ObjectModel& object, GenerateOptions::Refinement r,
-                   std::vector<grasps::GraspRecord>& records, int jobs);
+                   std::vector<grasps::GraspRecord>& records, int jobs, const synth::GraspSynthesizer* full = nullptr);
 
 struct GenerateResult {
   std::vector<grasps::GraspRecord> grasps;

@@ -106,8 +106,10 @@ TEST(GenerateStage, BestOfKeepsTheLowestEnergyCandidateOfEachSlot) {
   best.n = 2, best.best_of = 3;
   GenerateSession session(dir / "cache", {}, dir / "tiny.ckpt", 2);
   const GenerateResult candidates = session.run(all), kept = session.run(best);
-  const std::vector<double> energy =
-      grasp_energies(load_hand({}, "parametric"), synth::demo_object("box"), candidates.grasps, 2);
+  const LoadedHand hand = load_hand({}, "parametric");
+  const object::ObjectModel box = synth::demo_object("box");
+  const synth::GraspSynthesizer scorer(hand.model, hand.functional, box, synth::SynthOptions{});
+  const std::vector<double> energy = grasp_energies(scorer, candidates.grasps, 2);
   ASSERT_EQ(kept.grasps.size(), 2u);
   ASSERT_EQ(kept.ik_rms.size(), 2u);
   for (size_t i = 0; i < 2; ++i) {
