@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstring>
 #include <stdexcept>
 #include <map>
 
@@ -105,13 +104,12 @@ std::vector<eval::SimResult> simulate_shares(const fs::path& cache_root, const f
                                              const std::vector<grasps::GraspRecord>& records, const std::string& where,
                                              const eval::SimOptions& opt, int jobs, const std::string& engine,
                                              size_t first_record) {
-  const int ranks = dist::size();
-  if (ranks == 1) return simulate_records(cache_root, data_dir, records, where, opt, jobs, engine, first_record);
-  const auto [a, b] = dist::shard(int64_t(records.size()), dist::rank(), ranks);
-  std::vector<grasps::GraspRecord> mine(records.begin() + a, records.begin() + b);
-  std::vector<eval::SimResult> done;
-  if (!mine.empty()) done = simulate_records(cache_root, data_dir, mine, where, opt, jobs, engine, first_record + size_t(a));
-  auto out = dist::gather_items(done, [](auto& io, auto& r) { fields(io, r); });
+  auto out = dist::on_shares(
+      records,
+      [&](const std::vector<grasps::GraspRecord>& part, size_t first) {
+        return simulate_records(cache_root, data_dir, part, where, opt, jobs, engine, first_record + first);
+      },
+      [](auto& io, auto& r) { fields(io, r); });
   if (dist::is_root() && out.size() != records.size())
     throw std::runtime_error("eval: the ranks returned " + std::to_string(out.size()) + " results for " +
                              std::to_string(records.size()) + " grasps");

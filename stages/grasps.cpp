@@ -90,11 +90,12 @@ static fs::path partial_path(const fs::path& out) { return out.parent_path() / (
 static std::vector<grasps::GraspRecord> filter_shares(const fs::path& cache_root, const fs::path& data_dir,
                                                       const std::vector<grasps::GraspRecord>& records,
                                                       const std::string& where, int jobs, const RobustMargin& margin) {
-  if (dist::size() == 1) return filter_grasps(cache_root, data_dir, records, where, jobs, nullptr, margin);
-  const auto [a, b] = dist::shard(int64_t(records.size()), dist::rank(), dist::size());
-  std::vector<grasps::GraspRecord> mine(records.begin() + a, records.begin() + b);
-  if (!mine.empty()) mine = filter_grasps(cache_root, data_dir, mine, where, jobs, nullptr, margin, size_t(a));
-  return gather_records(mine);
+  return dist::on_shares(
+      records,
+      [&](const std::vector<grasps::GraspRecord>& part, size_t first) {
+        return filter_grasps(cache_root, data_dir, part, where, jobs, nullptr, margin, first);
+      },
+      [](auto& io, auto& r) { record_fields(io, r); });
 }
 
 namespace {

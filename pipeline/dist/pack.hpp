@@ -94,4 +94,16 @@ std::vector<T> gather_items(const std::vector<T>& mine, Fields fields) {
   return all;
 }
 
+// `items` split over the ranks: each rank applies fn(part, first) to its contiguous share (dist::shard; `first` is the
+// share's index in `items`, for record numbers and per-item seeds) and rank 0 gets the results of all shares in rank
+// order, the others none (gather_items). One process: fn(items, 0), without a copy.
+template <class T, class Fn, class Fields>
+auto on_shares(const std::vector<T>& items, Fn fn, Fields fields) -> decltype(fn(items, size_t(0))) {
+  if (size() == 1) return fn(items, size_t(0));
+  const auto [a, b] = shard(int64_t(items.size()), rank(), size());
+  decltype(fn(items, size_t(0))) mine;
+  if (b > a) mine = fn(std::vector<T>(items.begin() + a, items.begin() + b), size_t(a));
+  return gather_items(mine, fields);
+}
+
 }  // namespace funco::dist
