@@ -21,7 +21,7 @@ object::ObjectModel object_model(const fs::path& cache_root, const fs::path& dat
 }
 
 nlohmann::json hand_key(const fs::path& data_dir, const std::string& hand) {
-  if (hand == "parametric") return "parametric";
+  if (parse_hand_name(hand).base == "parametric") return hand;
   fs::path ann = annotation_path(hand);
   return {hex64(hash_file(ann)), hex64(hash_file(resolve_urdf(data_dir, load_annotation(ann).urdf, ann.string())))};
 }

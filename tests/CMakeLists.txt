@@ -64,6 +64,14 @@ funco_cli_test(eval_unknown_engine 2 "nosuch not in" eval --grasps x.csv --engin
 funco_cli_test(eval_demo_engine 2 "need --grasps" eval --demo --engine mujoco)
 funco_cli_test(robust_needs_filter 2 "--robust-wrist needs --filter" grasps --build --robust-wrist 0.002)
 funco_cli_test(generate_needs_hand 2 "give --hand" generate --n 2)
+funco_cli_test(generate_bad_finger_scale 2 "finger-scale" generate --hand parametric --object shape+box --finger-scale 5)
+funco_cli_test(eval_bad_finger_scale 2 "a finger-scaled hand is" hands --hand parametric@fingers9)
+# The finger-length study: grasps of a scaled hand carry its name and are simulated on the scaled hand.
+add_test(NAME cli.finger_scale COMMAND bash -c
+  "set -e; d=${CMAKE_BINARY_DIR}/test_tmp/cli_fingers; mkdir -p $d; f=$<TARGET_FILE:funco>;\
+   $f --cache ${cli_cache} --jobs 1 generate --hand parametric --object shape+box --n 2 --finger-scale 1.2 --out $d/g.csv >/dev/null;\
+   grep -q '^parametric@fingers1.20,shape+box,' $d/g.csv;\
+   $f --cache ${cli_cache} --json eval --grasps $d/g.csv --out $d/r.json --force | grep -q '\"per_hand\":{\"parametric@fingers1.20\"'")
 # A hand annotated in a temporary folder: generate -> eval -> report with --annotations (skips without data).
 add_test(NAME cli.new_hand_anywhere COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/new_hand.sh $<TARGET_FILE:funco>
          ${cli_cache} ${CMAKE_BINARY_DIR}/test_tmp/cli_new_hand)

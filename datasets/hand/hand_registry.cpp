@@ -1,7 +1,9 @@
 #include "datasets/hand/hand_registry.hpp"
 
 #include <algorithm>
+#include <cstdio>
 #include <cstdlib>
+#include <cstring>
 
 #include <nlohmann/json.hpp>
 #include <yaml-cpp/yaml.h>
@@ -74,7 +76,7 @@ const HandSplit& hand_split() {
 
 bool is_seen_hand(const std::string& hand) {
   const auto& seen = hand_split().seen;
-  return std::find(seen.begin(), seen.end(), hand) != seen.end();
+  return std::find(seen.begin(), seen.end(), parse_hand_name(hand).base) != seen.end();
 }
 
 std::vector<std::string> registered_hands() {
@@ -97,8 +99,33 @@ std::vector<std::string> registered_hands() {
   return found;
 }
 
-fs::path annotation_path(const std::string& name) {
-  if (name.size() > 5 && name.substr(name.size() - 5) == ".yaml") return name;
+static constexpr const char* kFingerScaleTag = "@fingers";
+
+HandName parse_hand_name(const std::string& name) {
+  const size_t at = name.rfind(kFingerScaleTag);
+  if (at == std::string::npos) return {name, 1.0};
+  const std::string text = name.substr(at + std::strlen(kFingerScaleTag));
+  char* end = nullptr;
+  const double s = std::strtod(text.c_str(), &end);
+  static_assert(kMinFingerScale == 0.5 && kMaxFingerScale == 2.0, "the message below names the range");
+  if (at == 0 || text.empty() || *end != '\0' || !(s >= kMinFingerScale && s <= kMaxFingerScale))
+    throw InputError("hand '" + name + "': a finger-scaled hand is <hand>" + kFingerScaleTag + "<S> with S in [0.5, 2], " +
+                     "e.g. leaphand" + kFingerScaleTag + "1.20");
+  return {name.substr(0, at), s};
+}
+
+std::string finger_scaled_name(const std::string& hand, double scale) {
+  if (scale == 1.0) return hand;
+  char text[32];
+  std::snprintf(text, sizeof text, "%.2f", scale);
+  const std::string name = hand + kFingerScaleTag + text;
+  parse_hand_name(name);  // the range check
+  return name;
+}
+
+fs::path annotation_path(const std::string& full_name) {
+  if (full_name.size() > 5 && full_name.substr(full_name.size() - 5) == ".yaml") return full_name;
+  const std::string name = parse_hand_name(full_name).base;
   std::string searched;
   for (const auto& dir : annotation_dirs()) {
     fs::path p = dir / (name + ".yaml");
@@ -133,7 +160,9 @@ fs::path hand_urdf_path(const fs::path& data_dir, const std::string& name) {
   return resolve_urdf(data_dir, load_annotation(ann).urdf, ann.string());
 }
 
-LoadedHand load_hand(const fs::path& data_dir, const std::string& name, const FunctionalOptions& opt) {
+LoadedHand load_hand(const fs::path& data_dir, const std::string& full_name, const FunctionalOptions& opt) {
+  const HandName hn = parse_hand_name(full_name);
+  const std::string& name = hn.base;
   LoadedHand h;
   if (name == "parametric") {
     h.model = parametric_hand();
@@ -146,7 +175,13 @@ LoadedHand load_hand(const fs::path& data_dir, const std::string& name, const Fu
     h.model = load_hand_urdf(urdf, h.annotation.hand);
     h.inputs = {ann, urdf};
   }
+  if (hn.finger_scale != 1.0) {
+    // The stretch follows the canonical forward axes, whatever representation `opt` asks for afterwards.
+    h.model = scale_fingers(h.model, build_functional(h.model, h.annotation), hn.finger_scale);
+    h.model.name = full_name;
+  }
   h.functional = build_functional(h.model, h.annotation, opt);
+  if (hn.finger_scale != 1.0) h.functional.hand = full_name;  // what the hand's records and tensors are named
   return h;
 }
 

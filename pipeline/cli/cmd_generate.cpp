@@ -56,6 +56,7 @@ Registrar gen_cmd("generate", "generate grasps: --hand H --object O|--cloud FILE
   static GenerateOptions o;
   static std::string cloud, ckpt, out, split = "validate", method;
   static std::vector<std::string> hands, objects;
+  static double finger_scale = 1.0;
   sub.add_option("--hand", o.hand, "hand (registered name, 'parametric' or an annotation YAML); any annotated hand");
   sub.add_option("--object", o.object, "object of the cache (dataset+name)");
   sub.add_option("--hands", hands, "sweep: these hands ('all': every annotated hand) x --objects (or --split)")->delimiter(',');
@@ -81,7 +82,16 @@ Registrar gen_cmd("generate", "generate grasps: --hand H --object O|--cloud FILE
                  "with --refine/--clear: generate K candidates per grasp and keep the one of lowest synthesiser energy "
                  "(not the paper's method; the simulator is not used; method += \"+bestK\")")
       ->check(CLI::Range(1, 64));
+  sub.add_option("--finger-scale", finger_scale,
+                 "every finger link of the hand(s) stretched by S (the records' hand becomes <hand>@fingers<S>, which eval "
+                 "simulates scaled); the paper's finger-length study")
+      ->check(CLI::Range(kMinFingerScale, kMaxFingerScale));
   sub.callback([&g] {
+    if (finger_scale != 1.0) {
+      if (hands.size() == 1 && hands[0] == "all") hands = registered_hands();
+      if (!o.hand.empty()) o.hand = finger_scaled_name(o.hand, finger_scale);
+      for (auto& h : hands) h = finger_scaled_name(h, finger_scale);
+    }
     o.cloud = cloud, o.ckpt = ckpt.empty() ? default_model_checkpoint() : std::filesystem::path(ckpt), o.out = out, o.jobs = g.jobs;
     if (!hands.empty()) return generate_sweep(g, o, hands, objects, split, method, out);
     if (o.hand.empty()) throw InputError("generate: give --hand (one hand) or --hands (a sweep)");

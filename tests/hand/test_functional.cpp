@@ -170,6 +170,28 @@ TEST(Functional, FingerScalingStretchesFingersOnly) {
   }
 }
 
+TEST(Functional, FingerScaledHandByName) {
+  EXPECT_EQ(finger_scaled_name("leaphand", 1.2), "leaphand@fingers1.20");
+  EXPECT_EQ(finger_scaled_name("leaphand", 1.0), "leaphand");
+  const HandName n = parse_hand_name("leaphand@fingers0.80");
+  EXPECT_EQ(n.base, "leaphand");
+  EXPECT_DOUBLE_EQ(n.finger_scale, 0.8);
+  EXPECT_EQ(parse_hand_name("allegro").finger_scale, 1.0);
+  for (const char* bad : {"leaphand@fingers", "leaphand@fingers3", "leaphand@fingers1.2x", "@fingers1.1", "leaphand@fingers-1"})
+    EXPECT_THROW(parse_hand_name(bad), InputError) << bad;
+  EXPECT_TRUE(is_seen_hand(finger_scaled_name(hand_split().seen.at(0), 1.1)));
+  // Loaded by name, the variant is the stretched hand (the same as scale_fingers on the loaded one), under its own name.
+  LoadedHand h = load_hand({}, "parametric"), v = load_hand({}, "parametric@fingers1.20");
+  HandModel direct = scale_fingers(h.model, h.functional, 1.2);
+  EXPECT_EQ(v.model.name, "parametric@fingers1.20");
+  ASSERT_EQ(v.model.links.size(), direct.links.size());
+  for (size_t k = 0; k < direct.links.size(); ++k) {
+    EXPECT_LT((v.model.links[k].origin.t - direct.links[k].origin.t).norm(), 1e-12);
+    EXPECT_NEAR(v.model.links[k].visual.area(), direct.links[k].visual.area(), 1e-12);
+  }
+  EXPECT_EQ(v.functional.parts.size(), h.functional.parts.size());
+}
+
 TEST(Functional, NodeAttributesAndAblations) {
   LoadedHand h = load_hand({}, "parametric");
   Eigen::MatrixXf A = h.functional.node_attributes(h.model);
