@@ -11,7 +11,7 @@ MODEL_CKPT := models/checkpoints/funco_cpu.ckpt
 comma := ,
 comma_list = $(subst $() ,$(comma),$(strip $(1)))
 
-.PHONY: all deps configure build test test-asan fuzz demo hands objects vqvae grasps grasps-refilter heldout grasps-stats grasps-robust baseline model-eval train train-union train-valid generate targets eval agreement agreement-set report bench clean
+.PHONY: all deps configure build test test-asan fuzz demo hands objects vqvae grasps grasps-refilter heldout grasps-stats grasps-robust baseline model-eval train train-union train-valid generate targets eval agreement agreement-set report bench paper paper-report clean
 
 all: build
 
@@ -270,6 +270,61 @@ REPORT  ?= out/report
 report: build
 	@test -n "$(RESULTS)" || { echo "usage: make report RESULTS=\"a.eval.json ...\" (from make eval)"; exit 2; }
 	$(RUN) report --results $(RESULTS) --out $(REPORT)
+
+# The paper's experiments (issue #31, docs/experiments.md), written to PAPER_DIR/report.md + .html beside the paper's
+# own figures (datasets/benchmarks/paper_reference.yaml): Table I (PAPER_CKPT on the held-out objects, the paper's
+# method and ours), Table II (`cpu` models trained from scratch on PAPER_GRASPS for PAPER_EPOCHS epochs with the full
+# representation and without FPA, CFA, both), finger-length scaling (PAPER_CKPT with --finger-scale S on PAPER_HANDS)
+# and the per-grasp time (`bench generate`; PAPER_BENCH=0 skips it). Every step is a file under PAPER_DIR, so an
+# interrupted run resumes (training from its last.ckpt) and a finished step is not redone; PAPER_DIR/commands.txt
+# lists the commands as they ran. `make paper-report` runs the steps without building first (the CLI test).
+PAPER_DIR      ?= out/paper
+PAPER_N        ?= 100
+PAPER_EPOCHS   ?= 3
+PAPER_CONFIG   ?= configs/cpu_long.json
+PAPER_CKPT     ?= $(MODEL_CKPT)
+PAPER_GRASPS   ?= $(PAPER_DIR)/grasps.fgs
+PAPER_HANDS    ?= all
+PAPER_OBJECTS  ?=
+PAPER_SCALES   ?= 0.8 0.9 1.0 1.1 1.2
+PAPER_ENGINES  ?= simbody
+PAPER_BENCH    ?= 1
+PAPER_VARIANTS := full nofpa nocfa none
+PAPER_OURS     := $(funco_best_FLAGS)
+full_TRAIN     :=
+nofpa_TRAIN    := --no-fpa
+nocfa_TRAIN    := --no-cfa
+none_TRAIN     := --no-fpa --no-cfa
+PAPER_GEN = $(RUN) generate --hands $(PAPER_HANDS) $(if $(PAPER_OBJECTS),--objects $(PAPER_OBJECTS),--split validate) \
+            --n $(PAPER_N) --method funco-cpu
+# $(call paper_step,COMMAND): logged to commands.txt, then run.
+paper_step = mkdir -p $(@D) && echo '$(strip $(1))' >> $(PAPER_DIR)/commands.txt && $(1)
+PAPER_FILES := $(PAPER_DIR)/table1/paper.eval.json $(PAPER_DIR)/table1/ours.eval.json \
+               $(foreach v,$(PAPER_VARIANTS),$(PAPER_DIR)/ablation/$(v).eval.json) \
+               $(foreach s,$(PAPER_SCALES),$(PAPER_DIR)/scaling/s$(s).eval.json) \
+               $(if $(filter 1,$(PAPER_BENCH)),$(PAPER_DIR)/time.json,)
+.PRECIOUS: $(PAPER_DIR)/%.csv $(PAPER_DIR)/train/%/model.ckpt
+paper: build objects
+	$(MAKE) paper-report
+paper-report: $(PAPER_FILES)
+	$(FUNCO) paper --dir $(PAPER_DIR)
+$(PAPER_DIR)/%.eval.json: $(PAPER_DIR)/%.csv
+	$(call paper_step,$(RUN) eval --grasps $< --engines $(PAPER_ENGINES) --out $@)
+$(PAPER_DIR)/table1/paper.csv:
+	$(call paper_step,$(PAPER_GEN) --ckpt $(PAPER_CKPT) --out $@)
+$(PAPER_DIR)/table1/ours.csv:
+	$(call paper_step,$(PAPER_GEN) --ckpt $(PAPER_CKPT) $(PAPER_OURS) --out $@)
+$(PAPER_DIR)/ablation/%.csv: $(PAPER_DIR)/train/%/model.ckpt
+	$(call paper_step,$(PAPER_GEN) --ckpt $< $(PAPER_OURS) --out $@)
+$(PAPER_DIR)/train/%/model.ckpt: $(PAPER_GRASPS)
+	$(call paper_step,$(RUN) --jobs 1 train --config $(PAPER_CONFIG) --grasps $< --out $(@D) --epochs $(PAPER_EPOCHS) $($*_TRAIN))
+	$(call paper_step,$(FUNCO) train --out $(@D) --export $@)
+$(PAPER_DIR)/scaling/s%.csv:
+	$(call paper_step,$(PAPER_GEN) --ckpt $(PAPER_CKPT) $(PAPER_OURS) --finger-scale $* --out $@)
+$(PAPER_DIR)/grasps.fgs:
+	$(call paper_step,$(RUN) grasps --merge $(TRAIN_GRASPS),$(HELDOUT_SET) --out $@)
+$(PAPER_DIR)/time.json:
+	$(call paper_step,$(RUN) --json bench generate > $@.tmp && mv $@.tmp $@)
 
 BENCHES ?= hands objects autograd data eval
 bench: build

@@ -12,6 +12,7 @@
 #include "datasets/hand/hand_registry.hpp"
 #include "eval/contact_shape.hpp"
 #include "eval/plots.hpp"
+#include "eval/report_doc.hpp"
 #include "eval/viewer.hpp"
 #include "models/hand/grasp_gltf.hpp"
 #include "pipeline/core/format.hpp"
@@ -23,6 +24,7 @@
 namespace funco::eval {
 namespace fs = std::filesystem;
 using nlohmann::json;
+using namespace doc;
 
 namespace {
 
@@ -45,58 +47,12 @@ std::string str(const json& r, const char* key, const std::string& where, bool r
   if (!r[key].is_string()) fail_input(where + "." + key, "expected a string");
   return r[key].get<std::string>();
 }
-
-std::string f1(double v, const char* f = "%.1f") {
-  if (!std::isfinite(v)) return "–";
-  char b[64];
-  std::snprintf(b, sizeof b, f, v);
-  return b;
-}
-std::string pct(double rate) { return f1(100 * rate); }
-std::string esc(const std::string& s) {
-  std::string o;
-  for (char c : s) o += c == '<' ? "&lt;" : c == '>' ? "&gt;" : c == '&' ? "&amp;" : c == '"' ? "&quot;" : std::string(1, c);
-  return o;
-}
 double mean_of(const std::vector<double>& v) {
   if (v.empty()) return NAN;
   double s = 0;
   for (double x : v) s += x;
   return s / double(v.size());
 }
-
-// A table built once, printed as Markdown and as HTML.
-struct Table {
-  std::vector<std::string> head;
-  std::vector<std::vector<std::string>> rows;
-  std::string md() const {
-    std::ostringstream o;
-    o << "|";
-    for (auto& h : head) o << " " << h << " |";
-    o << "\n|";
-    for (size_t i = 0; i < head.size(); ++i) o << (i ? " ---: |" : " --- |");
-    o << "\n";
-    for (auto& r : rows) {
-      o << "|";
-      for (auto& c : r) o << " " << c << " |";
-      o << "\n";
-    }
-    return o.str();
-  }
-  std::string html() const {
-    std::ostringstream o;
-    o << "<table><thead><tr>";
-    for (auto& h : head) o << "<th>" << esc(h) << "</th>";
-    o << "</tr></thead><tbody>\n";
-    for (auto& r : rows) {
-      o << "<tr>";
-      for (size_t i = 0; i < r.size(); ++i) o << (i ? "<td>" : "<td class=\"l\">") << esc(r[i]) << "</td>";
-      o << "</tr>\n";
-    }
-    o << "</tbody></table>\n";
-    return o.str();
-  }
-};
 
 }  // namespace
 
@@ -111,38 +67,6 @@ std::string markdown_alt_text(const std::string& s) {
   while (!out.empty() && out.back() == ' ') out.pop_back();
   return out;
 }
-
-namespace {
-
-// Markdown and HTML written side by side.
-struct Doc {
-  std::ostringstream md, html;
-  void h(int level, const std::string& s) {
-    md << std::string(size_t(level), '#') << " " << s << "\n\n";
-    html << "<h" << level << ">" << esc(s) << "</h" << level << ">\n";
-  }
-  void p(const std::string& s) {
-    md << s << "\n\n";
-    html << "<p>" << esc(s) << "</p>\n";
-  }
-  void table(const Table& t) {
-    md << t.md() << "\n";
-    html << t.html();
-  }
-  void image(const ReportImage& im) {
-    md << "![" << markdown_alt_text(im.caption) << "](" << im.file << ")\n\n";
-    html << "<figure><img src=\"" << esc(im.file) << "\" alt=\"" << esc(im.caption) << "\"><figcaption>" << esc(im.caption)
-         << "</figcaption></figure>\n";
-  }
-};
-
-const char* kCss =
-    "body{font-family:sans-serif;max-width:1100px;margin:2em auto;color:#222;line-height:1.4}"
-    "table{border-collapse:collapse;margin:0.5em 0 1.5em}th,td{border:1px solid #bbb;padding:3px 8px;text-align:right}"
-    "th{background:#eee}td.l{text-align:left}figure{margin:1em 0}img{max-width:100%;border:1px solid #ddd}"
-    "figcaption{font-size:90%;color:#555}";
-
-}  // namespace
 
 // The verdict fields of one simulated grasp (a record, or one engine's entry of it).
 static SimResult verdict(const json& r, const std::string& w) {
@@ -467,8 +391,7 @@ ReportText format_report(const ReportData& d, const std::vector<ReportImage>& pl
   }
   ReportText out;
   out.markdown = doc.md.str();
-  out.html = "<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>" + esc(d.title) + "</title><style>" + kCss +
-             "</style></head><body>\n" + doc.html.str() + "</body></html>\n";
+  out.html = doc.page(d.title);
   return out;
 }
 

@@ -72,6 +72,9 @@ add_test(NAME cli.finger_scale COMMAND bash -c
    $f --cache ${cli_cache} --jobs 1 generate --hand parametric --object shape+box --n 2 --finger-scale 1.2 --out $d/g.csv >/dev/null;\
    grep -q '^parametric@fingers1.20,shape+box,' $d/g.csv;\
    $f --cache ${cli_cache} --json eval --grasps $d/g.csv --out $d/r.json --force | grep -q '\"per_hand\":{\"parametric@fingers1.20\"'")
+# `make paper-report` end to end at the smallest sizes, no data folder (docs/experiments.md).
+add_test(NAME cli.make_paper COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/paper.sh $<TARGET_FILE:funco> ${cli_cache}
+         ${CMAKE_BINARY_DIR}/test_tmp/cli_paper)
 # A hand annotated in a temporary folder: generate -> eval -> report with --annotations (skips without data).
 add_test(NAME cli.new_hand_anywhere COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/new_hand.sh $<TARGET_FILE:funco>
          ${cli_cache} ${CMAKE_BINARY_DIR}/test_tmp/cli_new_hand)
