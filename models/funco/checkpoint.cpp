@@ -5,12 +5,49 @@
 
 namespace funco::model {
 
+FunctionalOptions Representation::options() const {
+  FunctionalOptions o;
+  o.fpa = fpa, o.cfa = cfa;
+  return o;
+}
+
+std::string Representation::describe() const {
+  return std::string("fpa=") + (fpa ? "on" : "off") + ", cfa=" + (cfa ? "on" : "off");
+}
+
+std::string Representation::flags() const {
+  std::string f = fpa ? "" : "--no-fpa";
+  if (!cfa) f += f.empty() ? "--no-cfa" : " --no-cfa";
+  return f;
+}
+
+void require_representation(const std::filesystem::path& ckpt, const Representation& trained, const Representation& asked,
+                            const std::string& advice) {
+  if (trained == asked) return;
+  const std::string by = asked.flags().empty() ? "without --no-fpa/--no-cfa the command" : asked.flags();
+  fail_input(ckpt.string(), "the checkpoint was trained with " + trained.describe() + "; " + by + " asks for " + asked.describe() +
+                                "; " + advice);
+}
+
+static Representation representation_from_json(const nlohmann::json& j, const std::string& where) {
+  Representation r;
+  if (!j.contains("representation")) return r;  // written before the ablations: FunCo's own representation
+  const nlohmann::json& v = j["representation"];
+  for (const char* key : {"fpa", "cfa"})
+    if (!v.is_object() || !v.contains(key) || !v[key].is_boolean())
+      fail_input(where, std::string("checkpoint config: representation.") + key + " must be true or false");
+  r.fpa = v["fpa"].get<bool>(), r.cfa = v["cfa"].get<bool>();
+  return r;
+}
+
 void save_funco_checkpoint(const std::filesystem::path& path, const FuncoModel& model, const nn::VqVae& vqvae,
-                           const nn::Adam* optim, const nlohmann::json& meta, const nn::WeightEma* ema) {
+                           const nn::Adam* optim, const nlohmann::json& meta, const nn::WeightEma* ema,
+                           const Representation& representation) {
   nn::Checkpoint ck;
   nlohmann::json cfg = {{"format", "funco"},
                         {"funco", nlohmann::json::parse(model.config().to_json())},
                         {"vqvae", nlohmann::json::parse(vqvae.config().to_json())},
+                        {"representation", {{"fpa", representation.fpa}, {"cfa", representation.cfa}}},
                         {"meta", meta}};
   ck.config = cfg.dump();
   for (auto& [n, p] : model.named_parameters()) ck.tensors.emplace_back("model." + n, p.value().contiguous());
@@ -34,6 +71,7 @@ LoadedFunco load_funco_checkpoint(const std::filesystem::path& path) {
   if (!j.is_object() || j.value("format", std::string()) != "funco" || !j.contains("funco") || !j.contains("vqvae"))
     fail_input(where, "not a FunCo model checkpoint (no funco/vqvae config)");
   out.config = FuncoConfig::from_json(j["funco"].dump(), where);
+  out.representation = representation_from_json(j, where);
   out.meta = j.value("meta", nlohmann::json::object());
   out.model = std::make_unique<FuncoModel>(out.config);
   nn::load_model(out.raw, *out.model, where);
@@ -68,6 +106,9 @@ LoadedFunco average_funco_checkpoints(const std::vector<std::filesystem::path>& 
     bool same_vq = vq.size() == vq0.size();
     for (size_t i = 0; same_vq && i < vq.size(); ++i) same_vq = vq[i].second.value().to_vector() == vq0[i].second.value().to_vector();
     if (!same_vq) fail_input(paths[k].string(), "embeds another VQ-VAE than " + paths.front().string());
+    if (l.representation != out.representation)
+      fail_input(paths[k].string(), "was trained with " + l.representation.describe() + ", " + paths.front().string() +
+                                        " with " + out.representation.describe());
     auto p = l.model->named_parameters();
     for (size_t i = 0; i < p.size(); ++i)
       for (size_t e = 0; e < acc[i].size(); ++e) acc[i][e] += p[i].second.value().data()[e];

@@ -324,6 +324,36 @@ TEST(ModelCheckpoint, AverageIsTheElementwiseMean) {
   funco::test::expect_input_error([&] { average_funco_checkpoints({dir / "a.ckpt", dir / "other_vq.ckpt"}); }, {"other_vq.ckpt", "VQ-VAE"});
 }
 
+// The hand representation (the --no-fpa/--no-cfa ablations) round-trips; a checkpoint without the field (written
+// before it existed) is FunCo's own, fpa = cfa = on; a malformed one is refused naming the file; checkpoints of
+// different representations are not averaged.
+TEST(ModelCheckpoint, RepresentationRoundTripsAndIsOnWithoutTheField) {
+  FuncoModel model(tiny_config());
+  nn::VqVae vq(nn::VqVaeConfig{});
+  fs::path dir = make_temp_dir("model_ckpt_representation");
+  const Representation nofpa{.fpa = false, .cfa = true};
+  save_funco_checkpoint(dir / "nofpa.ckpt", model, vq, nullptr, {}, nullptr, nofpa);
+  EXPECT_EQ(load_funco_checkpoint(dir / "nofpa.ckpt").representation, nofpa);
+  nn::Checkpoint ck = nn::load_checkpoint(dir / "nofpa.ckpt");
+  nlohmann::json j = nlohmann::json::parse(ck.config);
+  EXPECT_EQ(j.at("representation"), (nlohmann::json{{"fpa", false}, {"cfa", true}}));
+  j.erase("representation");
+  ck.config = j.dump();
+  nn::save_checkpoint(dir / "old.ckpt", ck);
+  EXPECT_EQ(load_funco_checkpoint(dir / "old.ckpt").representation, Representation{});
+  j["representation"] = {{"fpa", "no"}, {"cfa", true}};
+  ck.config = j.dump();
+  nn::save_checkpoint(dir / "bad.ckpt", ck);
+  funco::test::expect_input_error([&] { load_funco_checkpoint(dir / "bad.ckpt"); }, {"bad.ckpt", "representation.fpa"});
+  funco::test::expect_input_error([&] { average_funco_checkpoints({dir / "old.ckpt", dir / "nofpa.ckpt"}); },
+                                  {"nofpa.ckpt", "fpa=off, cfa=on", "old.ckpt with fpa=on, cfa=on"});
+  EXPECT_EQ(average_funco_checkpoints({dir / "nofpa.ckpt", dir / "nofpa.ckpt"}).representation, nofpa);
+  funco::test::expect_input_error(
+      [&] { require_representation(dir / "nofpa.ckpt", nofpa, {.fpa = true, .cfa = false}, "advice"); },
+      {"nofpa.ckpt: the checkpoint was trained with fpa=off, cfa=on; --no-cfa asks for fpa=on, cfa=off; advice"});
+  EXPECT_EQ((Representation{.fpa = false, .cfa = false}).flags(), "--no-fpa --no-cfa");
+}
+
 // Data-parallel training (docs/scaling.md): shards of one batch, each normalised by the whole batch's counts
 // (loss_scale), give losses and gradients that sum to the whole batch's; loss_scale's counts are masked_mse's own
 // (one shard that is the whole batch gives the plain loss); two hands with different valid slots.
