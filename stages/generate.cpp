@@ -33,6 +33,7 @@ nlohmann::json GenerateResult::to_json() const {
   return {{"grasps", int64_t(grasps.size())},
           {"cloud_points", cloud_points},
           {"object_scale", object_scale},
+          {"representation", {{"fpa", representation.fpa}, {"cfa", representation.cfa}}},
           {"ik_rms_mean_m", fit.mean},
           {"ik_rms_max_m", fit.max},
           {"seconds", {{"encode", timing.encode}, {"diffusion", timing.diffusion}, {"ik", timing.ik}}},
@@ -87,7 +88,8 @@ static void check_options(const GenerateOptions& opt) {
 
 struct GenerateSession::Impl {
   struct Hand {
-    LoadedHand loaded;
+    LoadedHand loaded;                      // default options: the refinement's synthesiser
+    std::optional<FunctionalHand> ablated;  // the checkpoint's representation when it is not the default
     HandTensors tensors;
     std::unique_ptr<model::Generator> gen;
   };
@@ -96,7 +98,7 @@ struct GenerateSession::Impl {
     nn::Tensor cloud;
     double scale = 0;
   };
-  fs::path cache_root, data_dir;
+  fs::path cache_root, data_dir, ckpt;
   int jobs = 0;
   model::LoadedFunco ck;
   std::map<std::string, std::unique_ptr<Hand>> hands;
@@ -107,9 +109,11 @@ struct GenerateSession::Impl {
     if (!h) {
       auto fresh = std::make_unique<Hand>();
       fresh->loaded = load_hand(data_dir, name);
-      fresh->tensors = stage_hand_tensors(cache_root, data_dir, name, fresh->loaded);
-      fresh->gen = std::make_unique<model::Generator>(*ck.model, *ck.vqvae, fresh->loaded.model, fresh->loaded.functional,
-                                                      fresh->tensors);
+      if (ck.representation != model::Representation{})
+        fresh->ablated = build_functional(fresh->loaded.model, fresh->loaded.annotation, ck.representation.options());
+      const FunctionalHand& parts = fresh->ablated ? *fresh->ablated : fresh->loaded.functional;
+      fresh->tensors = stage_hand_tensors(cache_root, data_dir, name, fresh->loaded.model, parts);
+      fresh->gen = std::make_unique<model::Generator>(*ck.model, *ck.vqvae, fresh->loaded.model, parts, fresh->tensors);
       h = std::move(fresh);
     }
     return *h;
@@ -141,7 +145,7 @@ struct GenerateSession::Impl {
 
 GenerateSession::GenerateSession(const fs::path& cache_root, const fs::path& data_dir, const fs::path& ckpt, int jobs)
     : impl_(std::make_unique<Impl>()) {
-  impl_->cache_root = cache_root, impl_->data_dir = data_dir, impl_->jobs = jobs;
+  impl_->cache_root = cache_root, impl_->data_dir = data_dir, impl_->ckpt = ckpt, impl_->jobs = jobs;
   nn::set_num_threads(jobs);
   impl_->ck = model::load_funco_checkpoint(ckpt);
 }
@@ -170,6 +174,9 @@ static void keep_best(const std::vector<double>& energy, const GenerateOptions& 
 
 GenerateResult GenerateSession::run(const GenerateOptions& opt) {
   check_options(opt);
+  if (opt.representation)
+    model::require_representation(impl_->ckpt, impl_->ck.representation, *opt.representation,
+                                  "leave --no-fpa/--no-cfa out (the hands follow the checkpoint) or give another --ckpt");
   Impl::Hand& hand = impl_->hand(opt.hand);
   Impl::Object from_cloud;
   const Impl::Object& obj = opt.object.empty() ? (from_cloud = impl_->cloud_object(opt.cloud)) : impl_->object(opt.object);
@@ -184,6 +191,7 @@ GenerateResult GenerateSession::run(const GenerateOptions& opt) {
   r.timing = g.timing;
   r.cloud_points = obj.cloud.size(0);
   r.object_scale = obj.scale;
+  r.representation = impl_->ck.representation;
   if (opt.refinement != GenerateOptions::Refinement::none) {
     if (!obj.model) fail_input(refinement_suffix(opt.refinement).replace(0, 1, "--"), "needs --object (the object's SDF), not --cloud");
     auto t0 = std::chrono::steady_clock::now();

@@ -3,6 +3,7 @@
 // point-cloud file) → N grasps (GraspRecord, method "funco") written atomically, with a timing breakdown.
 #include <filesystem>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -10,6 +11,7 @@
 
 #include "datasets/grasps/record.hpp"
 #include "datasets/hand/hand_registry.hpp"
+#include "models/funco/checkpoint.hpp"
 #include "models/funco/generator.hpp"
 #include "models/object/object_model.hpp"
 #include "models/nn/tensor.hpp"
@@ -31,6 +33,9 @@ struct GenerateOptions {
   uint64_t seed = 1;
   int jobs = 0;
   model::SamplingOverrides sampling;  // DDIM steps / η / noise scale; negative: the checkpoint config's
+  // The hands are built with the representation the checkpoint was trained with (--no-fpa/--no-cfa ablations).
+  // Set (by generate --no-fpa/--no-cfa): the representation the user expects; another one is refused (InputError).
+  std::optional<model::Representation> representation;
   // After the IK, neither part of the paper's method (their time counts as IK; the records' method gets the suffix):
   // clear = the synthesiser's LM on the penetration, self and limit terms only, i.e. the hand moved just out of
   // the object with no pull toward contacts ("+clear"); full = first its whole energy (contact, force closure as
@@ -74,6 +79,7 @@ struct GenerateResult {
   model::GenerateTiming timing;
   int64_t cloud_points = 0;
   double object_scale = 0;
+  model::Representation representation;  // the checkpoint's, which the hand tensors were built with
   nlohmann::json to_json() const;
 };
 
@@ -84,7 +90,9 @@ nn::Tensor read_point_cloud(const std::filesystem::path& path);
 std::filesystem::path default_model_checkpoint();
 
 // The checkpoint loaded once; hands (model, tensors, generator) and objects loaded on first use and kept, so a
-// sweep over hands × objects (or the demo) loads each once, not once per pair. Not thread-safe.
+// sweep over hands × objects (or the demo) loads each once, not once per pair. Each hand's parts and tensors are
+// built with the checkpoint's representation; --refine/--clear/--best-of use its annotated parts either way (the
+// synthesiser needs their labels, and the step after the IK is not part of the representation). Not thread-safe.
 class GenerateSession {
  public:
   GenerateSession(const std::filesystem::path& cache_root, const std::filesystem::path& data_dir,

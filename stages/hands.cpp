@@ -19,10 +19,11 @@ std::string hand_item(const std::string& hand, const FunctionalOptions& opt) {
 
 namespace {
 
-// One hand of the stage: its cached tensors when the manifest matches, else built (from `loaded` when the caller
-// already holds the hand under default options, else loaded here) and committed.
+// One hand of the stage: its cached tensors when the manifest matches, else built (from `model` and `fh` when the
+// caller already holds the hand under `opt`, else loaded here) and committed.
 HandsStageResult hand_tensors_item(StageCache& cache, const fs::path& data_dir, const std::string& name,
-                                   const FunctionalOptions& opt, bool force, const LoadedHand* loaded) {
+                                   const FunctionalOptions& opt, bool force, const HandModel* model = nullptr,
+                                   const FunctionalHand* fh = nullptr) {
   std::string item = hand_item(name, opt);
   nlohmann::json key = {{"fpa", opt.fpa}, {"cfa", opt.cfa}, {"cloud_points", opt.cloud_points}, {"seed", opt.seed}};
   if (name == "parametric") {
@@ -43,11 +44,14 @@ HandsStageResult hand_tensors_item(StageCache& cache, const fs::path& data_dir, 
     }
   }
   std::optional<LoadedHand> own;
-  if (!loaded) loaded = &own.emplace(load_hand(data_dir, name, opt));
-  r.tensors = make_hand_tensors(loaded->model, loaded->functional);
+  if (!model) {
+    own.emplace(load_hand(data_dir, name, opt));
+    model = &own->model, fh = &own->functional;
+  }
+  r.tensors = make_hand_tensors(*model, *fh);
   r.rebuilt = true;
   save_hand_tensors(out, r.tensors);
-  std::vector<fs::path> deps(loaded->model.mesh_files.begin(), loaded->model.mesh_files.end());
+  std::vector<fs::path> deps(model->mesh_files.begin(), model->mesh_files.end());
   cache.commit(item, key, {out}, deps);
   return r;
 }
@@ -55,10 +59,15 @@ HandsStageResult hand_tensors_item(StageCache& cache, const fs::path& data_dir, 
 }  // namespace
 
 HandTensors stage_hand_tensors(const fs::path& cache_root, const fs::path& data_dir, const std::string& hand,
-                               const LoadedHand& loaded) {
-  if (fs::path(hand).extension() == ".yaml") return make_hand_tensors(loaded.model, loaded.functional);
+                               const HandModel& model, const FunctionalHand& fh) {
+  if (fs::path(hand).extension() == ".yaml") return make_hand_tensors(model, fh);
   StageCache cache(cache_root, "hands", kStageVersion);
-  return std::move(hand_tensors_item(cache, data_dir, hand, {}, false, &loaded).tensors);
+  return std::move(hand_tensors_item(cache, data_dir, hand, fh.options, false, &model, &fh).tensors);
+}
+
+HandTensors stage_hand_tensors(const fs::path& cache_root, const fs::path& data_dir, const std::string& hand,
+                               const LoadedHand& loaded) {
+  return stage_hand_tensors(cache_root, data_dir, hand, loaded.model, loaded.functional);
 }
 
 std::vector<HandsStageResult> run_hands_stage(const fs::path& cache_root, const fs::path& data_dir,
@@ -68,7 +77,7 @@ std::vector<HandsStageResult> run_hands_stage(const fs::path& cache_root, const 
   std::vector<HandsStageResult> results(hands.size());
   Progress progress("hands", hands.size());
   parallel_for(hands.size(), jobs, [&](size_t i) {
-    results[i] = hand_tensors_item(cache, data_dir, hands[i], opt, force, nullptr);
+    results[i] = hand_tensors_item(cache, data_dir, hands[i], opt, force);
     progress.tick();
   });
   progress.finish();

@@ -48,12 +48,12 @@ TargetSet load_target_set(const fs::path& path) {
 }
 
 std::vector<TargetSet> run_targets_stage(const fs::path& cache_root, const fs::path& data_dir, const fs::path& grasp_file,
-                                         const ObjectScaleFn& object_scale, bool force) {
-  return run_targets_stage(cache_root, data_dir, read_grasp_file(grasp_file, data_dir), object_scale, force);
+                                         const ObjectScaleFn& object_scale, bool force, const FunctionalOptions& hand_options) {
+  return run_targets_stage(cache_root, data_dir, read_grasp_file(grasp_file, data_dir), object_scale, force, hand_options);
 }
 
 std::vector<TargetSet> run_targets_stage(const fs::path& cache_root, const fs::path& data_dir, const GraspFile& file,
-                                         const ObjectScaleFn& object_scale, bool force) {
+                                         const ObjectScaleFn& object_scale, bool force, const FunctionalOptions& hand_options) {
   const fs::path& grasp_file = file.path;
   const std::vector<grasps::GraspRecord>& records = file.records;
   std::vector<std::string> hands;
@@ -61,12 +61,15 @@ std::vector<TargetSet> run_targets_stage(const fs::path& cache_root, const fs::p
     if (std::find(hands.begin(), hands.end(), r.hand) == hands.end()) hands.push_back(r.hand);
   StageCache cache(cache_root, "targets", kStageVersion);
   const std::string file_hash = hex64(file.hash);
-  auto hand_tensors = run_hands_stage(cache_root, data_dir, hands, {}, 0);  // keys the targets on the hand build
+  run_hands_stage(cache_root, data_dir, hands, hand_options, 0);  // keys the targets on the hand build
   std::vector<TargetSet> out;
   for (size_t h = 0; h < hands.size(); ++h) {
-    std::string item = grasp_file.stem().string() + "." + file_hash.substr(0, 8) + "." + hands[h];
+    // The default options name the items as before the ablations, so existing caches stay valid; the tensors'
+    // hash (whose bytes hold fpa and cfa) keys an item on the representation too.
+    const std::string hand_tensors = hand_item(hands[h], hand_options);
+    std::string item = grasp_file.stem().string() + "." + file_hash.substr(0, 8) + "." + hand_tensors;
     nlohmann::json key = {{"grasps", file_hash}, {"hand", hands[h]},
-                          {"hand_tensors", hex64(hash_file(cache_root / "hands" / (hands[h] + ".bin")))}};
+                          {"hand_tensors", hex64(hash_file(cache_root / "hands" / (hand_tensors + ".bin")))}};
     if (!force && cache.fresh(item, key)) {
       try {
         out.push_back(load_target_set(cache.path(item)));
@@ -74,7 +77,7 @@ std::vector<TargetSet> run_targets_stage(const fs::path& cache_root, const fs::p
       } catch (const CorruptCache&) {
       }
     }
-    LoadedHand hand = load_hand(data_dir, hands[h]);
+    LoadedHand hand = load_hand(data_dir, hands[h], hand_options);
     FkWorkspace ws(hand.model);
     TargetSet t;
     t.hand = hands[h];

@@ -23,13 +23,15 @@ struct TargetSet {
 
 using ObjectScaleFn = std::function<double(const std::string& object)>;
 
-// One TargetSet per hand present in the grasp file (in order of first appearance).
+// One TargetSet per hand present in the grasp file (in order of first appearance). `hand_options`: the parts the
+// poses are of (the ablations' --no-fpa/--no-cfa); an ablated set is its own item ("<file>.<hash>.allegro.nofpa").
 std::vector<TargetSet> run_targets_stage(const std::filesystem::path& cache_root, const std::filesystem::path& data_dir,
                                          const std::filesystem::path& grasp_file, const ObjectScaleFn& object_scale,
-                                         bool force = false);
+                                         bool force = false, const FunctionalOptions& hand_options = {});
 // The same on a grasp file already read (read_grasp_file), keyed on the hash of the bytes it was parsed from.
 std::vector<TargetSet> run_targets_stage(const std::filesystem::path& cache_root, const std::filesystem::path& data_dir,
-                                         const GraspFile& file, const ObjectScaleFn& object_scale, bool force = false);
+                                         const GraspFile& file, const ObjectScaleFn& object_scale, bool force = false,
+                                         const FunctionalOptions& hand_options = {});
 
 // Round trip of the representation (docs/design.md §6, §11) without a model: each of up to `max_grasps` targets
 // (evenly strided; 0 = all) → x0 against a reference drawn per grasp from `seed` → the generator's IK → a grasp

@@ -64,7 +64,8 @@ nlohmann::json TrainResult::to_json() const {
   for (auto& e : history) h.push_back(e.to_json());
   return {{"checkpoint", checkpoint.string()}, {"config", config.name},       {"parameters", parameters},
           {"train_grasps", train_grasps},      {"val_grasps", val_grasps},    {"start_epoch", start_epoch},
-          {"epochs", history.empty() ? 0 : history.back().epoch},             {"history", h}};
+          {"epochs", history.empty() ? 0 : history.back().epoch},             {"history", h},
+          {"representation", {{"fpa", representation.fpa}, {"cfa", representation.cfa}}}};
 }
 
 namespace {
@@ -239,6 +240,10 @@ TrainResult run_train_stage(const fs::path& cache_root, const fs::path& data_dir
   // noise schedule), so it may change the learning rate, loss weights or batch.
   auto load_matching = [&](const fs::path& path, bool weights_only) {
     auto l = std::make_unique<model::LoadedFunco>(model::load_funco_checkpoint(path));
+    // Weights trained on other hand tensors mean something else, whatever the config.
+    const std::string same = l->representation.flags().empty() ? "without --no-fpa/--no-cfa" : "with " + l->representation.flags();
+    model::require_representation(path, l->representation, opt.representation,
+                                  "train " + same + (path == ckpt ? " or into a new --out" : " or give another --init"));
     model::FuncoConfig want = cfg;
     want.object_dim = l->config.object_dim;  // set from the checkpoint's own VQ-VAE below
     want.epochs = l->config.epochs;          // a resume may run longer
@@ -281,12 +286,14 @@ TrainResult run_train_stage(const fs::path& cache_root, const fs::path& data_dir
     d.objects.push_back(std::make_unique<object::ObjectModel>(object_model(cache_root, data_dir, name)));  // cached or analytic
     return object_index[name] = int(d.objects.size() - 1);
   };
-  d.sets = run_targets_stage(cache_root, data_dir, grasp_file, [&](const std::string& n) { return d.objects[size_t(load(n))]->scale; });
+  const FunctionalOptions hand_options = opt.representation.options();
+  d.sets = run_targets_stage(cache_root, data_dir, grasp_file, [&](const std::string& n) { return d.objects[size_t(load(n))]->scale; },
+                             false, hand_options);
   for (auto& s : d.sets)
     for (auto& on : s.objects) load(on);  // a cached target set never asked for the scales
   std::vector<std::string> names;
   for (auto& s : d.sets) names.push_back(s.hand);
-  for (auto& r : run_hands_stage(cache_root, data_dir, names, {}, jobs)) d.tensors.push_back(std::move(r.tensors));
+  for (auto& r : run_hands_stage(cache_root, data_dir, names, hand_options, jobs)) d.tensors.push_back(std::move(r.tensors));
   for (auto& t : d.tensors) d.hands.push_back(model::make_hand_input(t, cfg));
   d.object_inputs.resize(d.objects.size());
   for (auto& [name, i] : object_index) {
@@ -338,6 +345,7 @@ TrainResult run_train_stage(const fs::path& cache_root, const fs::path& data_dir
   TrainResult res;
   res.checkpoint = ckpt;
   res.config = cfg;
+  res.representation = opt.representation;
   res.parameters = net->num_parameters();
   res.train_grasps = n_train;
   res.val_grasps = int64_t(d.val.size());
@@ -473,15 +481,16 @@ TrainResult run_train_stage(const fs::path& cache_root, const fs::path& data_dir
     nlohmann::json meta = {{"epoch", epoch + 1}, {"history", hist}, {"grasps", opt.grasps.string()},
                            {"grasps_hash", grasps_hash}, {"references", K}};
     if (!init_meta.is_null()) meta["init"] = init_meta;
-    model::save_funco_checkpoint(ckpt, *net, *vq, &adam, meta, ema.get());  // atomic
+    const model::Representation& rep = opt.representation;
+    model::save_funco_checkpoint(ckpt, *net, *vq, &adam, meta, ema.get(), rep);  // atomic
     if (opt.keep_epochs) {
       char buf[32];
       std::snprintf(buf, sizeof buf, "epoch_%03d", int(epoch + 1));
       const std::string name = buf;
-      model::save_funco_checkpoint(opt.out / (name + ".ckpt"), *net, *vq, nullptr, meta);
+      model::save_funco_checkpoint(opt.out / (name + ".ckpt"), *net, *vq, nullptr, meta, nullptr, rep);
       if (ema) {  // and the weight average at this epoch, as a plain model checkpoint
         ema->swap_with_weights();
-        model::save_funco_checkpoint(opt.out / (name + ".ema.ckpt"), *net, *vq, nullptr, meta);
+        model::save_funco_checkpoint(opt.out / (name + ".ema.ckpt"), *net, *vq, nullptr, meta, nullptr, rep);
         ema->swap_with_weights();
       }
     }

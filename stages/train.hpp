@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 
 #include "datasets/grasps/record.hpp"
+#include "models/funco/checkpoint.hpp"
 #include "models/funco/config.hpp"
 #include "models/funco/diffusion.hpp"
 #include "training/optim.hpp"
@@ -29,6 +30,9 @@ struct TrainOptions {
   // optimiser and epoch count (e.g. continue the committed checkpoint on a larger grasp set). Ignored when the
   // run directory already has a last.ckpt (that is resumed).
   std::filesystem::path init;
+  // The hand representation (--no-fpa/--no-cfa ablations): the hand tensors and the grasps' part targets are built
+  // with it and every checkpoint records it; a resume or warm start from a checkpoint with another is refused.
+  model::Representation representation;
   int64_t max_val_rows = 320;       // validation rows (grasp × timestep), fixed noise
   int64_t steps_per_epoch = 0;      // 0: ceil(train grasps / batch)
   bool keep_epochs = false;         // also write DIR/epoch_NNN.ckpt (weights only; with `ema` also epoch_NNN.ema.ckpt) after each epoch
@@ -49,6 +53,7 @@ struct EpochLog {
 struct TrainResult {
   std::filesystem::path checkpoint;
   model::FuncoConfig config;
+  model::Representation representation;
   int64_t parameters = 0;
   int64_t train_grasps = 0, val_grasps = 0;
   int64_t start_epoch = 0;  // > 0 when resumed

@@ -64,6 +64,21 @@ funco_cli_test(eval_unknown_engine 2 "nosuch not in" eval --grasps x.csv --engin
 funco_cli_test(eval_demo_engine 2 "need --grasps" eval --demo --engine mujoco)
 funco_cli_test(robust_needs_filter 2 "--robust-wrist needs --filter" grasps --build --robust-wrist 0.002)
 funco_cli_test(generate_needs_hand 2 "give --hand" generate --n 2)
+# The hand-representation ablations (docs/model.md, "Ablations"): a tiny `train --no-fpa` records fpa=off, `generate`
+# follows its checkpoint (and accepts the agreeing flag), a disagreeing flag or warm start is refused (exit 2).
+add_test(NAME cli.train_generate_nofpa COMMAND bash -c
+  "set -e; d=${CMAKE_BINARY_DIR}/test_tmp/cli_nofpa; rm -rf $d; mkdir -p $d; f=\"$<TARGET_FILE:funco> --cache $d/cache --jobs 1\";\
+   $f --json train --config tiny --grasps ${CMAKE_CURRENT_SOURCE_DIR}/cli/one_grasp.csv --out $d/run --epochs 1 --steps-per-epoch 1 --no-fpa\
+     | grep -q '\"representation\":{\"cfa\":true,\"fpa\":false}';\
+   for flags in '' --no-fpa; do $f --json generate --hand parametric --object shape+box --n 1 --ckpt $d/run/last.ckpt $flags\
+     | grep -q '\"representation\":{\"cfa\":true,\"fpa\":false}'; done;\
+   test -f $d/cache/hands/parametric.nofpa.bin; test ! -e $d/cache/hands/parametric.bin;\
+   bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/expect_exit.sh 2 'run/last.ckpt: the checkpoint was trained with fpa=off, cfa=on; --no-fpa --no-cfa asks for fpa=off, cfa=off'\
+     $f generate --hand parametric --object shape+box --n 1 --ckpt $d/run/last.ckpt --no-fpa --no-cfa;\
+   bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/expect_exit.sh 2 'run/last.ckpt: .*without --no-fpa/--no-cfa the command asks for fpa=on, cfa=on'\
+     $f train --config tiny --grasps ${CMAKE_CURRENT_SOURCE_DIR}/cli/one_grasp.csv --out $d/warm --init $d/run/last.ckpt")
+funco_cli_test(generate_representation_mismatch 2 "funco_cpu.ckpt: the checkpoint was trained with fpa=on, cfa=on. --no-fpa asks for fpa=off, cfa=on"
+               generate --hand parametric --object shape+box --n 1 --no-fpa)
 # A hand annotated in a temporary folder: generate -> eval -> report with --annotations (skips without data).
 add_test(NAME cli.new_hand_anywhere COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/new_hand.sh $<TARGET_FILE:funco>
          ${cli_cache} ${CMAKE_BINARY_DIR}/test_tmp/cli_new_hand)

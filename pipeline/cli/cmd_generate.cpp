@@ -81,8 +81,14 @@ Registrar gen_cmd("generate", "generate grasps: --hand H --object O|--cloud FILE
                  "with --refine/--clear: generate K candidates per grasp and keep the one of lowest synthesiser energy "
                  "(not the paper's method; the simulator is not used; method += \"+bestK\")")
       ->check(CLI::Range(1, 64));
+  static bool no_fpa = false, no_cfa = false;
+  sub.add_flag("--no-fpa", no_fpa, "check that the checkpoint was trained without functional part alignment (train --no-fpa); "
+                                   "the hands are built with the checkpoint's representation either way, another is refused");
+  sub.add_flag("--no-cfa", no_cfa, "check that the checkpoint was trained without canonical frame alignment (train --no-cfa)");
   sub.callback([&g] {
     o.cloud = cloud, o.ckpt = ckpt.empty() ? default_model_checkpoint() : std::filesystem::path(ckpt), o.out = out, o.jobs = g.jobs;
+    // Either flag states the whole representation, as on `hands` and `train` (the other one absent: on).
+    if (no_fpa || no_cfa) o.representation = model::Representation{.fpa = !no_fpa, .cfa = !no_cfa};
     if (!hands.empty()) return generate_sweep(g, o, hands, objects, split, method, out);
     if (o.hand.empty()) throw InputError("generate: give --hand (one hand) or --hands (a sweep)");
     if (dist::size() > 1) throw InputError("generate --hand: runs in one process; under mpirun give a sweep (--hands)");

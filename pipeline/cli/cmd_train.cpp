@@ -32,6 +32,10 @@ Registrar train_cmd("train", "train the FunCo model: --config cpu|paper|tiny|FIL
   sub.add_option("--val-objects", val_objects, "grasps on these objects are validation grasps too (besides the split's "
                                                "held-out objects), e.g. shape+box")->delimiter(',');
   static bool keep_epochs = false;
+  static bool no_fpa = false, no_cfa = false;
+  sub.add_flag("--no-fpa", no_fpa, "ablation: train on hands without functional part alignment (one node per link, generic "
+                                   "labels; `funco hands --no-fpa`); the checkpoint records it and generate follows it");
+  sub.add_flag("--no-cfa", no_cfa, "ablation: train on hands without canonical frame alignment (native URDF link axes)");
   sub.add_flag("--keep-epochs", keep_epochs, "also write DIR/epoch_NNN.ckpt (weights only; with `ema` also the average, epoch_NNN.ema.ckpt) after each epoch, e.g. for --average");
   static std::string export_to;
   sub.add_option("--export", export_to, "instead of training: write --out DIR's last.ckpt without optimiser state to FILE "
@@ -50,13 +54,14 @@ Registrar train_cmd("train", "train the FunCo model: --config cpu|paper|tiny|FIL
         model::use_weight_average(ck, last.string());
         ck.meta["weights"] = "ema";
       }
-      model::save_funco_checkpoint(export_to, *ck.model, *ck.vqvae, nullptr, ck.meta);
+      model::save_funco_checkpoint(export_to, *ck.model, *ck.vqvae, nullptr, ck.meta, nullptr, ck.representation);
       emit(g, {{"exported", export_to}, {"bytes", std::filesystem::file_size(export_to)}}, "wrote " + export_to + "\n");
       return;
     }
     if (grasps.empty() || out.empty()) throw InputError("train: give --grasps FILE and --out DIR");
     o.config = config, o.grasps = grasps, o.out = out, o.vqvae = vqvae, o.init = init, o.jobs = g.jobs, o.steps_per_epoch = steps;
     o.keep_epochs = keep_epochs, o.val_objects = val_objects;
+    o.representation = {.fpa = !no_fpa, .cfa = !no_cfa};
     if (epochs >= 0) o.epochs = epochs;
     if (lr > 0) o.lr = lr;
     if (batch > 0) o.batch = batch;
@@ -64,6 +69,7 @@ Registrar train_cmd("train", "train the FunCo model: --config cpu|paper|tiny|FIL
     std::ostringstream text;
     text << "config " << r.config.name << " (" << r.parameters << " parameters), " << r.train_grasps << " train / "
          << r.val_grasps << " validation grasps";
+    if (r.representation != model::Representation{}) text << ", hands " << r.representation.describe();
     if (r.start_epoch > 0) text << ", resumed at epoch " << r.start_epoch;
     text << "\n";
     if (!r.history.empty()) {

@@ -16,6 +16,7 @@
 #include "pipeline/core/error.hpp"
 #include "pipeline/core/paths.hpp"
 #include "stages/generate.hpp"
+#include "tests/support/support.hpp"
 
 using namespace funco;
 namespace fs = std::filesystem;
@@ -68,6 +69,21 @@ TEST(GenerateStage, ASessionMatchesOneOffRunsAndReusesItsLoads) {
     bad.sampling.steps = steps;
     EXPECT_THROW(session.run(bad), InputError) << steps;
   }
+}
+
+// The committed checkpoint was written before checkpoints recorded the hand representation: it reads as FunCo's own
+// (fpa = cfa = on), its bytes as they are, so its hands are the default ones; `generate --no-fpa` on it is refused.
+TEST(GenerateStage, TheCommittedCheckpointIsFpaAndCfaOn) {
+  const model::LoadedFunco ck = model::load_funco_checkpoint(default_model_checkpoint());
+  EXPECT_EQ(ck.raw.config.find("\"representation\""), std::string::npos) << "the committed checkpoint was rewritten";
+  EXPECT_EQ(ck.representation, model::Representation{});
+  fs::path dir = make_temp_dir("generate_committed_representation");
+  GenerateOptions o;
+  o.hand = "parametric", o.object = "shape+box", o.n = 1, o.ckpt = default_model_checkpoint(), o.jobs = 1;
+  o.representation = model::Representation{.fpa = false, .cfa = true};
+  funco::test::expect_input_error([&] { run_generate_stage(dir / "cache", {}, o); },
+                                  {"funco_cpu.ckpt: the checkpoint was trained with fpa=on, cfa=on; --no-fpa asks for fpa=off, cfa=on"});
+  EXPECT_FALSE(fs::exists(dir / "cache" / "hands")) << "refused before any hand was built";
 }
 
 // --clear and --refine move each grasp out of the object: synthesised grasps pushed 15 mm toward the box centre,

@@ -1,8 +1,9 @@
 // The train stage without the data folder: the tiny config on parametric-hand grasps around the analytic demo
-// objects; resuming refuses another grasp file, --init warm-starts a new run from a checkpoint's weights, and
-// --keep-epochs keeps each epoch's weights.
+// objects; resuming refuses another grasp file, --init warm-starts a new run from a checkpoint's weights,
+// --keep-epochs keeps each epoch's weights, and --no-fpa trains (and generates) on ablated hands.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstdlib>
 #include <random>
 #include <sstream>
@@ -14,6 +15,8 @@
 #include "pipeline/core/error.hpp"
 #include "pipeline/core/io.hpp"
 #include "pipeline/core/paths.hpp"
+#include "stages/generate.hpp"
+#include "stages/targets.hpp"
 #include "stages/train.hpp"
 #include "tests/support/support.hpp"
 
@@ -90,6 +93,70 @@ TEST(TrainStage, ResumeRefusesAnotherGraspFileAndInitWarmStarts) {
   TrainOptions bad = o;
   bad.out = dir / "run_d", bad.init = dir / "run_a" / "last.ckpt", bad.config = "cpu";
   funco::test::expect_input_error([&] { run_train_stage(dir / "cache", {}, bad); }, {"last.ckpt", "another architecture", "node_dim"});
+}
+
+// The --no-fpa ablation (docs/model.md, "Ablations"): a tiny run on no-fpa hands records the representation in every
+// checkpoint; its hand tensors and part targets are cache items of their own beside the default run's; generation
+// from it builds no-fpa hands (one node per link with geometry, generic labels) without being told, refines with
+// the annotated parts, and refuses a --no-cfa that disagrees; a resume or warm start with other flags is refused.
+TEST(TrainStage, NoFpaRunRecordsItsRepresentationAndGenerationFollowsIt) {
+  fs::path dir = make_temp_dir("train_nofpa");
+  write_parametric_grasps(dir / "a.csv", 6, 1);
+  const model::Representation nofpa{.fpa = false, .cfa = true};
+  TrainOptions o;
+  o.config = "tiny", o.grasps = dir / "a.csv", o.out = dir / "nofpa", o.epochs = 1, o.steps_per_epoch = 2, o.jobs = 1;
+  o.keep_epochs = true, o.representation = nofpa;
+  EXPECT_EQ(run_train_stage(dir / "cache", {}, o).representation, nofpa);
+  for (const char* f : {"last.ckpt", "epoch_001.ckpt"})
+    EXPECT_EQ(model::load_funco_checkpoint(dir / "nofpa" / f).representation, nofpa) << f;
+  EXPECT_TRUE(fs::exists(dir / "cache" / "hands" / "parametric.nofpa.bin"));
+  EXPECT_FALSE(fs::exists(dir / "cache" / "hands" / "parametric.bin")) << "the no-fpa run built default tensors";
+
+  // The default run on the same cache: its own items, other targets (the no-fpa nodes are links, not parts).
+  TrainOptions plain = o;
+  plain.out = dir / "plain", plain.representation = {}, plain.keep_epochs = false;
+  run_train_stage(dir / "cache", {}, plain);
+  std::vector<fs::path> targets;
+  for (auto& e : fs::directory_iterator(dir / "cache" / "targets"))
+    if (e.path().extension() == ".bin") targets.push_back(e.path());
+  std::sort(targets.begin(), targets.end());
+  ASSERT_EQ(targets.size(), 2u);
+  EXPECT_TRUE(targets[1].string().ends_with(".parametric.nofpa.bin")) << targets[1];
+  EXPECT_NE(load_target_set(targets[0]).targets[0].valid, load_target_set(targets[1]).targets[0].valid);
+
+  // Generation on a fresh cache: the no-fpa tensors only, the no-fpa node count and labels.
+  const fs::path cache = dir / "gen_cache";
+  GenerateOptions g;
+  g.hand = "parametric", g.object = "shape+box", g.n = 2, g.seed = 3, g.ckpt = dir / "nofpa" / "last.ckpt", g.jobs = 1;
+  GenerateSession session(cache, {}, g.ckpt, 1);
+  const GenerateResult a = session.run(g);
+  ASSERT_EQ(a.grasps.size(), 2u);
+  EXPECT_EQ(a.representation, nofpa);
+  EXPECT_FALSE(fs::exists(cache / "hands" / "parametric.bin"));
+  const HandTensors t = load_hand_tensors(cache / "hands" / "parametric.nofpa.bin");
+  const int nodes = load_hand({}, "parametric", nofpa.options()).functional.valid_parts();
+  EXPECT_FALSE(t.fpa);
+  EXPECT_EQ(t.valid_count(), nodes);
+  EXPECT_NE(nodes, load_hand({}, "parametric").functional.valid_parts());
+  EXPECT_TRUE(t.node_attr.block(1, 0, kSlots - 1, 12).isZero()) << "no-fpa nodes carry no part type or digit";
+  g.representation = nofpa;  // `generate --no-fpa`: agrees, the same grasps
+  const GenerateResult b = session.run(g);
+  EXPECT_TRUE(a.grasps[0].T_w.isApprox(b.grasps[0].T_w, 0) && a.grasps[0].q == b.grasps[0].q);
+  g.n = 1, g.refinement = GenerateOptions::Refinement::full;
+  EXPECT_EQ(session.run(g).grasps.size(), 1u);
+  g.representation = model::Representation{.fpa = true, .cfa = false};  // `generate --no-cfa`
+  funco::test::expect_input_error([&] { session.run(g); },
+                                  {"nofpa/last.ckpt: the checkpoint was trained with fpa=off, cfa=on; --no-cfa asks for fpa=on, cfa=off"});
+
+  TrainOptions resume = o;  // the no-fpa run resumed without the flag
+  resume.epochs = 2, resume.representation = {};
+  funco::test::expect_input_error([&] { run_train_stage(dir / "cache", {}, resume); },
+                                  {"nofpa/last.ckpt", "fpa=off, cfa=on", "asks for fpa=on, cfa=on", "with --no-fpa or into a new --out"});
+  TrainOptions warm = o;  // a warm start from it with --no-cfa
+  warm.out = dir / "warm", warm.init = dir / "nofpa" / "last.ckpt", warm.representation = {.fpa = true, .cfa = false};
+  funco::test::expect_input_error([&] { run_train_stage(dir / "cache", {}, warm); },
+                                  {"nofpa/last.ckpt", "--no-cfa asks for fpa=on, cfa=off", "another --init"});
+  EXPECT_FALSE(fs::exists(dir / "warm" / "last.ckpt"));
 }
 
 // A config with `ema`: each kept epoch also has the weight average, last.ckpt carries it (so export writes it and
