@@ -147,12 +147,18 @@ MPIRUN       := $(if $(MPI),mpirun $(MPIRUN_FLAGS) -np $(MPI),)
 TRAIN_CONFIG ?= configs/cpu_long.json
 AVERAGE      ?=
 AVERAGE_CKPTS = $(call comma_list,$(foreach e,$(AVERAGE),$(TRAIN_DIR)/epoch_$(shell printf %03d $(e)).ckpt))
+# Ablations (docs/model.md, "Ablations"): TRAIN_FLAGS="--no-fpa" and/or "--no-cfa" train on hands built without
+# functional part / canonical frame alignment, e.g. `make train TRAIN_FLAGS=--no-fpa TRAIN_DIR=out/train/nofpa`.
+# The result is installed as TRAIN_MODEL: the committed checkpoint without TRAIN_FLAGS, else TRAIN_DIR/model.ckpt
+# (an ablation never replaces it); `make model-eval CKPT=out/train/nofpa/model.ckpt` evaluates it.
+TRAIN_FLAGS  ?=
+TRAIN_MODEL  ?= $(if $(strip $(TRAIN_FLAGS)),$(TRAIN_DIR)/model.ckpt,$(MODEL_CKPT))
 train: build
 	@mkdir -p $(TRAIN_DIR)
 	$(RUN) grasps --merge $(TRAIN_GRASPS),$(HELDOUT_SET) --out $(TRAIN_DIR)/grasps.fgs
-	$(MPIRUN) $(RUN) --jobs 1 train --config $(TRAIN_CONFIG) --grasps $(TRAIN_DIR)/grasps.fgs --out $(TRAIN_DIR) --keep-epochs $(if $(EPOCHS),--epochs $(EPOCHS),) $(if $(TRAIN_INIT),--init $(TRAIN_INIT),)
-	$(FUNCO) train $(if $(AVERAGE),--average $(AVERAGE_CKPTS),--out $(TRAIN_DIR)) --export $(MODEL_CKPT)
-	cp $(TRAIN_DIR)/loss.csv $(MODEL_CKPT:.ckpt=.loss.csv)
+	$(MPIRUN) $(RUN) --jobs 1 train --config $(TRAIN_CONFIG) --grasps $(TRAIN_DIR)/grasps.fgs --out $(TRAIN_DIR) --keep-epochs $(if $(EPOCHS),--epochs $(EPOCHS),) $(if $(TRAIN_INIT),--init $(TRAIN_INIT),) $(TRAIN_FLAGS)
+	$(FUNCO) train $(if $(AVERAGE),--average $(AVERAGE_CKPTS),--out $(TRAIN_DIR)) --export $(TRAIN_MODEL)
+	cp $(TRAIN_DIR)/loss.csv $(TRAIN_MODEL:.ckpt=.loss.csv)
 
 # The committed checkpoint's second step (docs/log.md, sessions 14-19): one fine-tune of the installed weights per
 # entry of UNION_CONFIGS on the full set with its robust grasps a second time (UNION_GRASPS, 21,831 grasps), each in
