@@ -86,6 +86,10 @@ Registrar gen_cmd("generate", "generate grasps: --hand H --object O|--cloud FILE
                  "every finger link of the hand(s) stretched by S (the records' hand becomes <hand>@fingers<S>, which eval "
                  "simulates scaled); the paper's finger-length study")
       ->check(CLI::Range(kMinFingerScale, kMaxFingerScale));
+  static bool no_fpa = false, no_cfa = false;
+  sub.add_flag("--no-fpa", no_fpa, "check that the checkpoint was trained without functional part alignment (train --no-fpa); "
+                                   "the hands are built with the checkpoint's representation either way, another is refused");
+  sub.add_flag("--no-cfa", no_cfa, "check that the checkpoint was trained without canonical frame alignment (train --no-cfa)");
   sub.callback([&g] {
     if (finger_scale != 1.0) {
       if (hands.size() == 1 && hands[0] == "all") hands = registered_hands();
@@ -93,6 +97,8 @@ Registrar gen_cmd("generate", "generate grasps: --hand H --object O|--cloud FILE
       for (auto& h : hands) h = finger_scaled_name(h, finger_scale);
     }
     o.cloud = cloud, o.ckpt = ckpt.empty() ? default_model_checkpoint() : std::filesystem::path(ckpt), o.out = out, o.jobs = g.jobs;
+    // Either flag states the whole representation, as on `hands` and `train` (the other one absent: on).
+    if (no_fpa || no_cfa) o.representation = model::Representation{.fpa = !no_fpa, .cfa = !no_cfa};
     if (!hands.empty()) return generate_sweep(g, o, hands, objects, split, method, out);
     if (o.hand.empty()) throw InputError("generate: give --hand (one hand) or --hands (a sweep)");
     if (dist::size() > 1) throw InputError("generate --hand: runs in one process; under mpirun give a sweep (--hands)");
