@@ -224,7 +224,8 @@ baseline: build objects
 # The checkpoint on every annotated hand x held-out object (issue #7), EVAL_N grasps per pair, simulated and
 # reported next to the synthesiser's held-out row when `make baseline` has run. Rows: funco (the paper's method, IK
 # only), funco_refine (the synthesiser's refinement after the IK, then cleared on the real surfaces, generate
-# --refine) and funco_best (ours: --refine on three candidates per grasp, the lowest-energy one kept, --best-of 3);
+# --refine) and funco_best (ours: --refine on three candidates per grasp and on each one's re-closing, the
+# lowest-energy one kept, --best-of 3 --reclose);
 # funco_clear (generate --clear) moves each grasp just out of the object.
 EVAL_N   ?= 100
 EVAL_DIR ?= out/model_eval
@@ -237,8 +238,8 @@ EVAL_SPLIT   ?= validate
 EVAL_OBJECTS ?=
 funco_clear_FLAGS  := --clear
 funco_refine_FLAGS := --refine
-# --best-of 3 = kOursBestOf (stages/generate.hpp).
-funco_best_FLAGS   := --refine --best-of 3
+# Ours = stages/generate.hpp's ours() (--best-of 3 = kOursBestOf).
+funco_best_FLAGS   := --refine --best-of 3 --reclose
 model-eval: build objects
 	@mkdir -p $(EVAL_DIR)
 	$(foreach r,$(EVAL_ROWS),$(RUN) generate --hands all --split $(EVAL_SPLIT) $(if $(EVAL_OBJECTS),--objects $(EVAL_OBJECTS),) --n $(EVAL_N) --ckpt $(CKPT) --method funco-cpu $($(r)_FLAGS) --out $(EVAL_DIR)/$(r).csv && \

@@ -83,6 +83,8 @@ static void check_options(const GenerateOptions& opt) {
   if (opt.best_of < 1) fail_input("--best-of", "must be at least 1");
   if (opt.best_of > 1 && opt.refinement == GenerateOptions::Refinement::none)
     fail_input("--best-of", "ranks refined grasps: give --refine or --clear too");
+  if (opt.reclose && opt.refinement == GenerateOptions::Refinement::none)
+    fail_input("--reclose", "ranks refined grasps: give --refine or --clear too");
   if (opt.object.empty() == opt.cloud.empty()) fail_input("--object/--cloud", "give exactly one of them");
 }
 
@@ -165,7 +167,7 @@ static void keep_best(const std::vector<double>& energy, const GenerateOptions& 
       if (energy[c] < energy[pick]) pick = c;
     kept.push_back(std::move(r.grasps[pick]));
     kept.back().score = energy[pick];
-    kept.back().method += best_of_suffix(opt.best_of);
+    kept.back().method += best_of_suffix(opt.best_of) + (opt.reclose ? "+reclose" : "");
     kept_rms.push_back(r.ik_rms[pick]);
   }
   r.grasps = std::move(kept);
@@ -197,14 +199,27 @@ GenerateResult GenerateSession::run(const GenerateOptions& opt) {
     auto t0 = std::chrono::steady_clock::now();
     // The default-weight synthesiser, built once: --refine's first LM and --best-of's ranking.
     std::optional<synth::GraspSynthesizer> full;
-    if (opt.refinement == GenerateOptions::Refinement::full || opt.best_of > 1)
+    if (opt.refinement == GenerateOptions::Refinement::full || opt.best_of > 1 || opt.reclose)
       full.emplace(hand.loaded.model, hand.loaded.functional, *obj.model, synth::SynthOptions{});
+    if (opt.reclose) {
+      const size_t m = r.grasps.size();
+      r.grasps.resize(2 * m), r.ik_rms.resize(2 * m);
+      parallel_for(m, impl_->jobs, [&](size_t i) { r.grasps[m + i] = full->reclose(r.grasps[i], kRecloseStandoffs); });
+      std::copy_n(r.ik_rms.begin(), m, r.ik_rms.begin() + ptrdiff_t(m));
+    }
     refine_grasps(hand.loaded, *obj.model, opt.refinement, r.grasps, impl_->jobs, full ? &*full : nullptr);
-    if (opt.best_of > 1) keep_best(grasp_energies(*full, r.grasps, impl_->jobs), opt, r);
+    if (r.grasps.size() > size_t(opt.n)) keep_best(grasp_energies(*full, r.grasps, impl_->jobs), opt, r);
     r.timing.ik += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   }
   if (!opt.out.empty()) write_hand_grasps(opt.out, r.grasps, impl_->data_dir);
   return r;
+}
+
+GenerateOptions ours(GenerateOptions o) {
+  o.refinement = GenerateOptions::Refinement::full;
+  o.best_of = kOursBestOf;
+  o.reclose = true;
+  return o;
 }
 
 std::string refinement_suffix(GenerateOptions::Refinement r) {
@@ -216,7 +231,7 @@ std::string refinement_suffix(GenerateOptions::Refinement r) {
 }
 
 std::string method_suffix(const GenerateOptions& opt) {
-  return refinement_suffix(opt.refinement) + best_of_suffix(opt.best_of);
+  return refinement_suffix(opt.refinement) + best_of_suffix(opt.best_of) + (opt.reclose ? "+reclose" : "");
 }
 
 std::vector<double> grasp_energies(const synth::GraspSynthesizer& scorer, const std::vector<grasps::GraspRecord>& records,

@@ -47,15 +47,25 @@ struct GenerateOptions {
   // penetration, self, limits: GraspEnergy with the default weights), which is its `score`; method += "+bestK".
   // The simulator is not consulted. Timings count all K candidates.
   int best_of = 1;
+  // Reclose (needs a refinement; not the paper's method): every generated candidate gets a second one, the
+  // synthesiser's closing from its wrist pose (GraspSynthesizer::reclose over kRecloseStandoffs), refined the same
+  // way; the lower-energy one of each pair competes for the slot as --best-of does; method += "+reclose".
+  bool reclose = false;
 };
+
+// Where --reclose backs the opened hand off before closing it (m along the approach axis; negative: forward):
+// a gripper whose closed fingers still leave a gap (Robotiq-3F) holds an object at its fingertips, not at the palm.
+inline const std::vector<double> kRecloseStandoffs{-0.01, 0, 0.01, 0.02, 0.03, 0.04, 0.05};
 
 // Real-surface rounds of each refinement LM: on 180 generated grasps, 4 rounds took --clear's median depth at the
 // grasp pose from 6.5 mm (the coarse samples alone) to 0.8 mm, --refine's to 0.5 mm (docs/model.md).
 constexpr int kSurfaceRounds = 4;
 
-// Ours = --refine --best-of kOursBestOf: the demo, `funco bench generate` and `make model-eval`'s funco_best row
-// (funco_best_FLAGS in the Makefile) use it; fixed before its first run (docs/log.md, session 23).
+// Ours: the steps after the IK this toolkit adds to the paper's method, each fixed on the selection set before its
+// held-out run (docs/log.md, sessions 23 and 25): --refine --best-of kOursBestOf --reclose. The demo, `funco bench
+// generate`, `make model-eval`'s funco_best row and `make paper` use it (the Makefile's funco_best_FLAGS spells it).
 constexpr int kOursBestOf = 3;
+GenerateOptions ours(GenerateOptions o);  // o with those steps set
 
 // "" / "+clear" / "+refine": what a refinement appends to the records' method.
 std::string refinement_suffix(GenerateOptions::Refinement r);

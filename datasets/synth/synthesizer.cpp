@@ -454,6 +454,32 @@ std::optional<grasps::GraspRecord> GraspSynthesizer::candidate(uint64_t seed, Sy
   return rec;
 }
 
+grasps::GraspRecord GraspSynthesizer::reclose(const grasps::GraspRecord& r, const std::vector<double>& standoffs) const {
+  if (r.q.size() != model_.dof())
+    fail_input("GraspSynthesizer::reclose", "q has " + std::to_string(r.q.size()) + " values, hand '" + model_.name + "' has " + std::to_string(model_.dof()));
+  const Impl& I = *impl_;
+  EnergyWorkspace& ws = thread_workspace();
+  thread_local std::vector<double> link_min;
+  link_min.assign(model_.links.size(), INFINITY);
+  const Sweep sweep{model_, object_, I.energy->samples(), ws.fk, link_min};
+  const Pose T0 = Pose::from(r.T_w);
+  const Eigen::Vector3d dir = T0.R * I.approach;
+  Eigen::VectorXd open = model_.clamp(r.q);
+  for (int d : I.closing) open[d] = I.open_q[d];
+  grasps::GraspRecord best = r;
+  best.score = INFINITY;
+  for (double standoff : standoffs) {
+    Pose T = T0;
+    T.t -= dir * standoff;
+    Eigen::VectorXd q = open;
+    for (double backed = 0; sweep(T, q) < 0 && backed < opt_.max_backoff; backed += 0.002) T.t -= dir * 0.002;
+    close_until_touch(I, model_, opt_, T, q, sweep);
+    const double e = I.energy->evaluate(T, q, ws, false);
+    if (e < best.score) best.T_w = T.iso(), best.q = q, best.score = e;
+  }
+  return best;
+}
+
 std::vector<grasps::GraspRecord> GraspSynthesizer::generate(int n, uint64_t seed, SynthStats* stats) const {
   if (n < 0) fail_input("GraspSynthesizer::generate", "n must be >= 0, got " + std::to_string(n));
   std::vector<grasps::GraspRecord> out;

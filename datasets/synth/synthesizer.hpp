@@ -104,6 +104,11 @@ class GraspSynthesizer {
   // penetration term and LM runs again, so the result is clear on the measure the evaluator uses.
   grasps::GraspRecord refine(const grasps::GraspRecord& grasp, int surface_rounds = 0,
                              double surface_tolerance = 0.0005) const;
+  // Another start for a given grasp (e.g. a generated one), the way candidate() closes a hand: its wrist orientation
+  // kept, the hand opened (closing joints at their open limits, the others as given), moved back along the approach
+  // axis by each of `standoffs` (m; negative: forward), backed off until free and closed until touch. Of those
+  // closings, the one of lowest energy; no LM and no rejection (refine() after it). score = its energy.
+  grasps::GraspRecord reclose(const grasps::GraspRecord& grasp, const std::vector<double>& standoffs) const;
   const GraspEnergy& energy() const;
   const SynthOptions& options() const { return opt_; }
   // Seed of attempt i of generate(seed): splitmix64 of both, 63 bits (fits record.seed).

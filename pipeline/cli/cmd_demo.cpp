@@ -45,25 +45,22 @@ void generated_section(const Globals& g, const fs::path& data, const fs::path& d
   } else {
     runs = {{"parametric", "unseen"}};
   }
-  // Two rows, as in `make model-eval`: the paper's method (IK only) and ours (--refine --best-of 3 after the IK).
+  // Two rows, as in `make model-eval`: the paper's method (IK only) and ours (the steps after the IK, stages/generate.hpp).
   struct Row {
-    GenerateOptions::Refinement refinement;
-    int best_of;
+    bool ours;
     const char *stem, *label;
   };
-  const Row rows[] = {{GenerateOptions::Refinement::none, 1, "generated", "paper method (IK only)"},
-                      {GenerateOptions::Refinement::full, kOursBestOf, "generated_best", "ours (`--refine --best-of`)"}};
+  const Row rows[] = {{false, "generated", "paper method (IK only)"}, {true, "generated_best", "ours (`--refine --best-of 3 --reclose`)"}};
   md << "| hand | | object | method | grasps | encode (ms) | diffusion (ms) | IK + refinement (ms) |\n|---|---|---|---|---|---|---|---|\n";
   GenerateSession session(g.cache_dir(), data, ckpt, g.jobs);
   std::vector<fs::path> results;
   std::ostringstream verdicts;
-  for (const auto& [refinement, best_of, stem, label] : rows) {
+  for (const auto& [with_ours, stem, label] : rows) {
     std::vector<grasps::GraspRecord> all;
     for (const auto& [hand, kind] : runs) {
       GenerateOptions o;
-      o.hand = hand, o.object = object, o.n = 8, o.ckpt = ckpt, o.jobs = g.jobs, o.refinement = refinement;
-      o.best_of = best_of;
-      GenerateResult r = session.run(o);
+      o.hand = hand, o.object = object, o.n = 8, o.ckpt = ckpt, o.jobs = g.jobs;
+      GenerateResult r = session.run(with_ours ? ours(o) : o);
       const auto& t = r.timing;
       const double n = double(r.grasps.size());
       md << "| " << hand << " | " << kind << " | " << object << " | " << (r.grasps.empty() ? "" : r.grasps[0].method) << " | "

@@ -90,6 +90,9 @@ Registrar gen_cmd("generate", "generate grasps: --hand H --object O|--cloud FILE
   sub.add_flag("--no-fpa", no_fpa, "check that the checkpoint was trained without functional part alignment (train --no-fpa); "
                                    "the hands are built with the checkpoint's representation either way, another is refused");
   sub.add_flag("--no-cfa", no_cfa, "check that the checkpoint was trained without canonical frame alignment (train --no-cfa)");
+  sub.add_flag("--reclose", o.reclose,
+               "with --refine/--clear: give every candidate a second one, the synthesiser's closing from its wrist pose "
+               "at a few stand-offs, and keep the lower-energy one (not the paper's method; method += \"+reclose\")");
   sub.callback([&g] {
     if (finger_scale != 1.0) {
       if (hands.size() == 1 && hands[0] == "all") hands = registered_hands();
@@ -256,26 +259,26 @@ std::vector<BenchResult> bench_generate(const Globals& g) {
       std::fprintf(stderr, "  %s training: %.0f grasp-timesteps/s (%.1f GFLOP/s)\n", cname, double(rows.size()) / st, fl / st);
     }
   }
-  // The whole of a grasp with the steps after the IK the paper does not have (--refine, --best-of): the committed
-  // checkpoint (trained weights: the refinement's work depends on how near the surface the grasps come) at batch 1,
-  // one thread, on the demo box (an analytic shape with an SDF grid), best of 5 after a warm-up.
+  // The whole of a grasp with the steps after the IK the paper does not have (--refine alone, then ours): the
+  // committed checkpoint (trained weights: the refinement's work depends on how near the surface the grasps come) at
+  // batch 1, one thread, on the demo box (an analytic shape with an SDF grid), best of 5 after a warm-up.
   GenerateOptions o;
   o.hand = hand_name, o.object = "shape+box", o.n = 1, o.ckpt = default_model_checkpoint(), o.jobs = 1;
   o.refinement = GenerateOptions::Refinement::full;
   GenerateSession session(g.cache_dir(), data, o.ckpt, 1);
-  for (int k : {1, kOursBestOf}) {
-    o.best_of = k;
-    session.run(o);
+  for (bool with_ours : {false, true}) {
+    GenerateOptions run = with_ours ? ours(o) : o;
+    session.run(run);
     double best = 1e30;
     for (int r = 0; r < 5; ++r) {
-      o.seed = uint64_t(r + 2);
-      const model::GenerateTiming t = session.run(o).timing;
+      run.seed = uint64_t(r + 2);
+      const model::GenerateTiming t = session.run(run).timing;
       best = std::min(best, t.encode + t.diffusion + t.ik);
     }
-    const std::string name = "committed_cpu_batch1_refine" + std::string(k > 1 ? "_best" + std::to_string(k) : "") + "_seconds_per_grasp";
-    out.push_back({name, best, "s", target, best / target});
-    std::fprintf(stderr, "  committed cpu checkpoint, --refine%s: %.4f s/grasp (batch 1, one thread, demo box)\n",
-                 k > 1 ? (" --best-of " + std::to_string(k)).c_str() : "", best);
+    out.push_back({with_ours ? "committed_cpu_batch1_ours_seconds_per_grasp" : "committed_cpu_batch1_refine_seconds_per_grasp",
+                   best, "s", target, best / target});
+    std::fprintf(stderr, "  committed cpu checkpoint, %s: %.4f s/grasp (batch 1, one thread, demo box)\n",
+                 with_ours ? ("ours, " + method_suffix(run)).c_str() : "--refine", best);
   }
   nn::set_num_threads(g.jobs);
   return out;

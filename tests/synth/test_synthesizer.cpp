@@ -221,6 +221,36 @@ TEST(Synth, RefineSurfaceRoundsClearTheRealSurfaces) {
   EXPECT_GT(coarse_worst, 0.001) << "the coarse samples alone should leave something: the test would not see a change";
 }
 
+// reclose(): from a grasp, the opened hand is closed again from stand-offs along one axis; the result keeps the
+// wrist orientation, its fingers touch without entering the object (the real surfaces, an independent measure), its
+// score is its energy, and more stand-offs can only lower it.
+TEST(Synth, RecloseTouchesFromTheGraspsWristAndKeepsTheLowestEnergy) {
+  auto& f = fx();
+  GraspSynthesizer syn(f.hand.model, f.hand.functional, f.box, fast_options());
+  auto recs = syn.generate(2, 7);
+  ASSERT_EQ(recs.size(), 2u);
+  SurfaceDepth depth(f.hand.model, f.box.mesh, [&](const Eigen::Vector3d& p) { return f.box.sdf.sdf(p); });
+  auto ws = syn.energy().workspace();
+  for (const auto& rec : recs) {
+    const auto one = syn.reclose(rec, {0.0}), many = syn.reclose(rec, {-0.01, 0.0, 0.01, 0.02, 0.04});
+    for (const auto* r : {&one, &many}) {
+      ASSERT_TRUE(r->score.has_value());
+      EXPECT_NEAR(*r->score, syn.energy().evaluate(Pose::from(r->T_w), r->q, ws, false), 1e-9);
+      EXPECT_LT((r->T_w.linear() - rec.T_w.linear()).norm(), 1e-12);
+      EXPECT_LT(depth.measure(Pose::from(r->T_w), r->q).depth, 0.002);
+      EXPECT_TRUE((r->q.array() >= f.hand.model.lower.array()).all() && (r->q.array() <= f.hand.model.upper.array()).all());
+    }
+    EXPECT_LE(*many.score, *one.score + 1e-12);
+    EXPECT_GT((one.q - rec.q).cwiseAbs().maxCoeff(), 1e-6) << "the grasp was not opened and closed again";
+  }
+  EXPECT_EQ(syn.reclose(recs[0], {}).q, recs[0].q);  // no stand-off: the grasp itself
+  test::expect_input_error([&] {
+    auto bad = recs[0];
+    bad.q.resize(2);
+    syn.reclose(bad, {0.0});
+  }, {"q has 2 values"});
+}
+
 TEST(Synth, BadOptionsAreInputErrors) {
   auto& f = fx();
   auto make = [&](SynthOptions o) { GraspSynthesizer s(f.hand.model, f.hand.functional, f.box, o); };
