@@ -115,9 +115,11 @@ struct Inputs {
 std::string rate_of(const std::map<std::string, double>& m, const std::string& hand) {
   return m.count(hand) ? pct(m.at(hand)) : "–";
 }
+// The paper's figures as it prints them (two decimals).
 std::string ref_of(const std::map<std::string, double>& m, const std::string& hand) {
-  return m.count(hand) ? f1(m.at(hand)) : "–";
+  return m.count(hand) ? f1(m.at(hand), "%.2f") : "–";
 }
+std::string ref1(double v) { return f1(v, "%.2f"); }
 std::string opt1(const std::optional<double>& v, const char* f = "%.1f") { return v ? f1(*v, f) : "–"; }
 
 // Measured hands in their order, then the paper's hands the data folder lacks (ApexHand).
@@ -155,9 +157,9 @@ void table_one(Doc& doc, const TableOne& one, const PaperReference& ref) {
   t.head.insert(t.head.end(), {"Seen mean", "Unseen mean", "protocol only: seen / unseen", "median depth (mm)"});
   std::vector<std::string> row{"FunCo-Grasp, paper (reported, Isaac Gym)"};
   for (const auto& h : hands) row.push_back(ref_of(ref.success, h));
-  row.insert(row.end(), {f1(ref.seen_mean), f1(ref.unseen_mean), "–", "–"});
+  row.insert(row.end(), {ref1(ref.seen_mean), ref1(ref.unseen_mean), "–", "–"});
   t.rows.push_back(row);
-  const char* labels[] = {"paper method (IK only), measured", "ours (--refine --best-of 3), measured"};
+  const char* labels[] = {"paper method (IK only), measured", "ours (the steps after the IK in Commands), measured"};
   for (size_t i = 0; i < 2; ++i) {
     const auto& m = i == 0 ? paper : ours;
     if (!m) continue;
@@ -177,8 +179,8 @@ void table_one(Doc& doc, const TableOne& one, const PaperReference& ref) {
   Table b;
   b.head = {"method", "Seen mean", "Unseen mean", "s / grasp"};
   for (const auto& x : ref.baselines)
-    b.rows.push_back({x.method + " (paper-reported)", opt1(x.seen), opt1(x.unseen), opt1(x.seconds, "%.2f")});
-  b.rows.push_back({"FunCo-Grasp (paper-reported)", f1(ref.seen_mean), f1(ref.unseen_mean), f1(ref.seconds_per_grasp, "%.2f")});
+    b.rows.push_back({x.method + " (paper-reported)", opt1(x.seen, "%.2f"), opt1(x.unseen, "%.2f"), opt1(x.seconds, "%.2f")});
+  b.rows.push_back({"FunCo-Grasp (paper-reported)", ref1(ref.seen_mean), ref1(ref.unseen_mean), ref1(ref.seconds_per_grasp)});
   for (size_t i = 0; i < 2; ++i) {
     const auto& m = i == 0 ? paper : ours;
     if (m) b.rows.push_back({labels[i], pct(m->stats.seen_mean), pct(m->stats.unseen_mean), "see the time table"});
@@ -204,7 +206,7 @@ void table_two(Doc& doc, Inputs& in, const PaperReference& ref) {
     const auto& a = ref.ablations[i];
     std::vector<std::string> r{a.variant + " (paper)", a.fpa ? "yes" : "no", a.cfa ? "yes" : "no"};
     for (const auto& h : hands) r.push_back(ref_of(a.success, h));
-    r.insert(r.end(), {f1(a.seen_mean), f1(a.unseen_mean)});
+    r.insert(r.end(), {ref1(a.seen_mean), ref1(a.unseen_mean)});
     t.rows.push_back(r);
     if (const auto& m = measured[i]) {
       std::vector<std::string> q{a.variant + " (measured)", a.fpa ? "yes" : "no", a.cfa ? "yes" : "no"};
@@ -255,7 +257,8 @@ void finger_scaling(Doc& doc, Inputs& in, const PaperReference& ref, PaperReport
     for (size_t k = 0; k < runs.size(); ++k) {
       double lo = INFINITY;
       for (size_t g = 0; g < hands.size(); ++g)
-        if (is_seen_hand(hands[g]) == seen && std::isfinite(values[k][g])) lo = std::min(lo, values[k][g]);
+        if (hand_group(hands[g]) == (seen ? HandGroup::seen : HandGroup::unseen) && std::isfinite(values[k][g]))
+          lo = std::min(lo, values[k][g]);
       r.push_back(std::isfinite(lo) ? pct(lo) : "–");
     }
     t.rows.push_back(r);
@@ -294,7 +297,7 @@ void diversity_and_time(Doc& doc, Inputs& in, const TableOne& one, const PaperRe
   for (const auto& h : seen) r.push_back(div(h));
   r.push_back(div("mean"));
   d.rows.push_back(r);
-  const char* labels[] = {"paper method (IK only), measured", "ours, measured"};
+  const char* labels[] = {"paper method (IK only), measured", "ours, measured"};  // as in Table I
   for (size_t i = 0; i < 2; ++i) {
     const auto& m = i == 0 ? paper : ours;
     if (!m) continue;
@@ -335,7 +338,7 @@ void diversity_and_time(Doc& doc, Inputs& in, const TableOne& one, const PaperRe
     t.rows.push_back({"FunCo-Grasp, paper (reported, GPU)", f1(ref.seconds_per_grasp, "%.2f")});
     for (const auto& b : ref.baselines) t.rows.push_back({b.method + " (paper-reported)", opt1(b.seconds, "%.2f")});
     t.rows.push_back({"paper method (IK only), measured: encode + 20 DDIM + IK, one CPU thread", cell("cpu_batch1_seconds_per_grasp")});
-    t.rows.push_back({"ours, measured: the same + three refined candidates and the ranking", cell("committed_cpu_batch1_refine_best3_seconds_per_grasp")});
+    t.rows.push_back({"ours, measured: the same + the steps after the IK", cell("committed_cpu_batch1_ours_seconds_per_grasp")});
     doc.table(t);
   }
   note_missing(doc, {in.missing.begin() + long(before), in.missing.end()});

@@ -231,12 +231,14 @@ ReportText format_report(const ReportData& d, const std::vector<ReportImage>& pl
 
   bool any_seen = false, any_unseen = false;
   for (auto& h : d.hands) any_seen |= hand_group(h) == HandGroup::seen, any_unseen |= hand_group(h) == HandGroup::unseen;
+  std::string seen_list;
+  for (const auto& h : hand_split().seen) seen_list += (seen_list.empty() ? "" : ", ") + h;
   doc.h(2, "Success rate (%)");
   doc.p("A grasp succeeds when it holds under the paper's protocol and is physically valid: its hand at most " +
         f1(1000 * kMaxValidPenetration, "%.0f") + " mm inside the object at the grasp pose. "
         "Per hand: mean over the hand's objects of the per-object success rate; Mean: mean over the hands "
-        "(the paper's headline number, Table I). Seen / Unseen: mean over the seen (allegro, barrett, shadowhand) "
-        "and unseen hands present.");
+        "(the paper's headline number, Table I). Seen / Unseen: mean over the seen (" + seen_list +
+        ": the training hands of datasets/hand_split.yaml) and unseen hands present.");
   Table t;
   t.head = {"Method"};
   for (auto& h : d.hands) t.head.push_back(h + (hand_group(h) == HandGroup::seen ? " (seen)" : hand_group(h) == HandGroup::unseen ? " (unseen)" : ""));

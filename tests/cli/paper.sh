@@ -13,7 +13,7 @@ args=(FUNCO="$funco" CACHE="$cache" PAPER_DIR="$tmp/paper" PAPER_N=1 PAPER_EPOCH
 make -s -C "$src" paper-report "${args[@]}" >"$tmp/log" 2>&1 || { tail -30 "$tmp/log"; exit 1; }
 md=$tmp/paper/report.md
 grep -q '^| paper method (IK only), measured |' "$md"
-grep -q '^| ours (--refine --best-of 3), measured |' "$md"
+grep -q '^| ours (the steps after the IK in Commands), measured |' "$md"
 for v in full nofpa nocfa none; do grep -q "^| $v (measured) |" "$md"; done
 grep -q '^| nofpa (paper) | no | yes |' "$md"
 grep -q '^| hand | S = 0.8 | S = 1.2 |' "$md"
