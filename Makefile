@@ -329,7 +329,7 @@ $(PAPER_DIR)/train/%/model.ckpt: $(PAPER_GRASPS)
 $(PAPER_DIR)/scaling/s%.csv:
 	$(call paper_step,$(PAPER_GEN) --ckpt $(PAPER_CKPT) $(PAPER_OURS) --finger-scale $* --out $@)
 $(PAPER_DIR)/grasps.fgs:
-	$(call paper_step,$(RUN) grasps --merge $(TRAIN_GRASPS),$(HELDOUT_SET) --out $@)
+	$(call paper_step,$(RUN) grasps --merge $(TRAIN_GRASPS)$(comma)$(HELDOUT_SET) --out $@)
 $(PAPER_DIR)/time.json:
 	$(call paper_step,$(RUN) --json bench generate > $@.tmp && mv $@.tmp $@)
 

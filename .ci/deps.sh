@@ -3,7 +3,7 @@
 set -euo pipefail
 pkgs=(cmake g++ make pkg-config
       libeigen3-dev liburdfdom-dev libassimp-dev libfcl-dev libcgal-dev libopencv-dev libsimbody-dev libmujoco-dev
-      libgtest-dev libgmock-dev libbenchmark-dev libcli11-dev nlohmann-json3-dev libyaml-cpp-dev zlib1g-dev
+      libgtest-dev libgmock-dev libcli11-dev nlohmann-json3-dev libyaml-cpp-dev zlib1g-dev
       libopenmpi-dev openmpi-bin  # mpirun: data-parallel training (docs/scaling.md)
       chromium)  # the report's 3D page is tested in headless Chromium
 # `make fuzz` only (deps.sh --fuzz): clang with libFuzzer and the sanitizer runtimes, LLVM's OpenMP.
