@@ -7,8 +7,16 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "" FORCE)
 endif()
-set(CMAKE_CXX_FLAGS_RELEASE "-O3 -march=native -DNDEBUG")
-set(CMAKE_CXX_FLAGS_RELWITHDEBINFO "-O2 -g -march=native -DNDEBUG")
+# FUNCO_NATIVE (what `make` configures): -march=native, the building machine's vector units (the AVX-512 GEMM
+# kernels of models/nn). Off, the build targets the compiler's default x86-64 and runs on any x86-64 CPU, with the
+# AVX-512 kernels compiled out (their tests skip).
+option(FUNCO_NATIVE "optimise for the building machine's CPU (-march=native)" OFF)
+set(funco_arch "")
+if(FUNCO_NATIVE)
+  set(funco_arch " -march=native")
+endif()
+set(CMAKE_CXX_FLAGS_RELEASE "-O3${funco_arch} -DNDEBUG")
+set(CMAKE_CXX_FLAGS_RELWITHDEBINFO "-O2 -g${funco_arch} -DNDEBUG")
 # The sanitizer build (`make test-asan`, the fuzz targets): every target instrumented, asserts on; without
 # -fno-sanitize-recover UBSan only prints and the test still passes.
 set(FUNCO_SANITIZE "" CACHE STRING "sanitizers for -fsanitize= (e.g. address,undefined); empty: none")

@@ -18,8 +18,10 @@ all: build
 deps:
 	bash .ci/deps.sh
 
+# NATIVE=OFF: a portable build (the compiler's default x86-64; CMakeLists.txt, FUNCO_NATIVE) in a fresh BUILD.
+NATIVE ?= ON
 $(BUILD)/CMakeCache.txt:
-	cmake -S . -B $(BUILD) -DCMAKE_BUILD_TYPE=Release
+	cmake -S . -B $(BUILD) -DCMAKE_BUILD_TYPE=Release -DFUNCO_NATIVE=$(NATIVE)
 
 configure: $(BUILD)/CMakeCache.txt
 
