@@ -16,7 +16,8 @@
 
 namespace funco::object {
 
-inline constexpr int kObjectsStageVersion = 1;
+// 2: hole filling independent of the heap (contactdb+toothpaste had one of two caps; caches of version 1 are rebuilt).
+inline constexpr int kObjectsStageVersion = 2;
 
 struct ObjectsOptions {
   ObjectBuildOptions build;

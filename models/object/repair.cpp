@@ -5,6 +5,7 @@
 #include <cmath>
 #include <numeric>
 
+#include <CGAL/Delaunay_triangulation_cell_base_3.h>
 #include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
 #include <CGAL/Polygon_mesh_processing/border.h>
 #include <CGAL/Polygon_mesh_processing/connected_components.h>
@@ -23,6 +24,45 @@ namespace PMP = CGAL::Polygon_mesh_processing;
 using K = CGAL::Exact_predicates_inexact_constructions_kernel;
 using Point = K::Point_3;
 using Mesh = CGAL::Surface_mesh<Point>;
+
+// Hole filling without address order. triangulate_hole searches a 3D Delaunay triangulation of the hole's
+// points and keeps the first of equally weighted patches (exact ties are common on flat, symmetric rims such
+// as a tube's cap). Its candidates come in the order of the triangulation's edge iterator, which picks each
+// edge's cell by comparing cell handles, i.e. heap addresses: the patch depended on what the process had
+// allocated before (contactdb+toothpaste differed after another object). CGAL's own remedy (Mesh_3) is a cell
+// type with a time stamp, which makes the handles compare by creation order; the cell type is fixed by the
+// geometric traits, so the hole filler gets these traits, equal to K, and its cells get a stamp.
+namespace funco::object::detail {
+struct HoleFillTraits : K {};
+}  // namespace funco::object::detail
+using funco::object::detail::HoleFillTraits;
+
+namespace CGAL {
+template <class Cb>
+class Delaunay_triangulation_cell_base_3<HoleFillTraits, Cb> : public Delaunay_triangulation_cell_base_3<K, Cb> {
+  using Base = Delaunay_triangulation_cell_base_3<K, Cb>;
+
+ public:
+  using Has_timestamp = Tag_true;  // read by Compact_container: compare handles by time_stamp()
+  template <typename TDS2>
+  struct Rebind_TDS {
+    using Other = Delaunay_triangulation_cell_base_3<HoleFillTraits, typename Cb::template Rebind_TDS<TDS2>::Other>;
+  };
+  using Base::Base;
+  Delaunay_triangulation_cell_base_3() = default;
+  // A copy is another cell: it gets its own stamp (-1 = "assign the next one"), never its source's.
+  Delaunay_triangulation_cell_base_3(const Delaunay_triangulation_cell_base_3& c) : Base(c) {}
+  Delaunay_triangulation_cell_base_3& operator=(const Delaunay_triangulation_cell_base_3& c) {
+    Base::operator=(c);
+    return *this;
+  }
+  std::size_t time_stamp() const { return stamp_; }
+  void set_time_stamp(std::size_t s) { stamp_ = s; }
+
+ private:
+  std::size_t stamp_ = std::size_t(-1);
+};
+}  // namespace CGAL
 
 namespace funco::object {
 
@@ -106,7 +146,7 @@ RepairResult repair_mesh(const TriMesh& input) {
     for (auto h : cycles) {
       if (!mesh.is_border(h)) continue;  // an earlier fill may have consumed it
       std::vector<Mesh::Face_index> added;
-      PMP::triangulate_hole(mesh, h, std::back_inserter(added));
+      PMP::triangulate_hole(mesh, h, std::back_inserter(added), CGAL::parameters::geom_traits(HoleFillTraits()));
       if (added.empty()) ++r.holes_failed;
       else ++r.holes_filled, r.hole_triangles_added += added.size();
     }

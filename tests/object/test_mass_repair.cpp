@@ -1,8 +1,12 @@
 // Mass properties against closed forms, repair of damaged primitives, mesh file I/O errors.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <memory>
+#include <vector>
 
+#include "datasets/object/split.hpp"
 #include "models/object/exact.hpp"
 #include "models/object/mass.hpp"
 #include "models/mesh/mesh.hpp"
@@ -10,6 +14,7 @@
 #include "models/object/sdf.hpp"
 #include "pipeline/core/io.hpp"
 #include "pipeline/core/paths.hpp"
+#include "tests/support/support.hpp"
 
 using namespace funco;
 using namespace funco::object;
@@ -113,6 +118,82 @@ TEST(Repair, OverlappingComponentsUseWindingNumbersAndUnion) {
   auto mp = mass_properties_from_sdf(build_sdf(r.mesh, exact, opt));
   EXPECT_NEAR(mp.volume, 0.15 * 0.1 * 0.1, 0.02 * 0.0015);  // the union, not the sum 0.002
   EXPECT_NEAR(mp.com.x(), 0.025, 1e-3);
+}
+
+// Heap histories for the hole-filling tests: history k > 0 leaves 64 free chunks of one size (256 B to 64 KB, the
+// range of the hole filler's triangulation blocks) between live guards, freed forward, backward or every other
+// one, so that the blocks of a later allocation land in another address order. The guards live with the result.
+static constexpr int kHeapHistories = 36;
+static std::vector<std::unique_ptr<char[]>> heap_history(int k) {
+  std::vector<std::unique_ptr<char[]>> guards, chunks;
+  if (k == 0) return guards;
+  const size_t size = size_t(256) << ((k - 1) % 9);
+  const int order = (k - 1) / 9;
+  for (int i = 0; i < 64; ++i) chunks.emplace_back(new char[size]), guards.emplace_back(new char[24]);
+  if (order >= 2)
+    for (size_t i = size_t(order - 2); i < chunks.size(); i += 2) chunks[i].reset();
+  if (order % 2) std::reverse(chunks.begin(), chunks.end());
+  chunks.clear();
+  return guards;
+}
+
+static uint64_t mesh_hash(const TriMesh& m) {
+  const uint64_t h = hash64(m.vertices.data(), m.vertices.size() * sizeof(m.vertices[0]));
+  return hash64(m.triangles.data(), m.triangles.size() * sizeof(m.triangles[0]), h);
+}
+
+// Repairs `m` after each heap history and expects one result: the same bytes every time.
+static void expect_repair_independent_of_heap(const TriMesh& m, const std::string& what) {
+  const uint64_t first = mesh_hash(repair_mesh(m).mesh);
+  int differ = 0;
+  for (int k = 1; k <= kHeapHistories; ++k) {
+    auto guards = heap_history(k);
+    differ += mesh_hash(repair_mesh(m).mesh) != first;
+  }
+  EXPECT_EQ(differ, 0) << what << ": another mesh after " << differ << " of " << kHeapHistories << " heap histories";
+}
+
+// An open tube (float coordinates, as in STL) whose rim is mirror-symmetric in y, tilted and slightly raised:
+// triangulate_hole then meets exactly equal patch weights, and its pick among them followed the heap addresses of
+// its Delaunay cells (before the fix, in a scratch process, 23 and 25 of the 36 histories gave another cap).
+static TriMesh open_tube(int n, double (*rim_z)(int k, double x, double y)) {
+  const double r = 0.02;
+  TriMesh m;
+  m.vertices.resize(size_t(2 * n + 1), Eigen::Vector3d::Zero());  // bottom ring, top ring, bottom centre
+  for (int k = 0; k < n / 2; ++k) {
+    const double a = 2 * M_PI * (k + 0.5) / n, x = r * std::cos(a), y = r * std::sin(a);
+    const float fx = float(x), fy = float(y), fz = float(0.1 + rim_z(k, x, y / r));
+    m.vertices[size_t(k)] = {fx, fy, 0}, m.vertices[size_t(n - 1 - k)] = {fx, -fy, 0};
+    m.vertices[size_t(n + k)] = {fx, fy, fz}, m.vertices[size_t(2 * n - 1 - k)] = {fx, -fy, fz};
+  }
+  for (int i = 0; i < n; ++i) {
+    const int j = (i + 1) % n;
+    m.triangles.push_back({i, j, n + j}), m.triangles.push_back({i, n + j, n + i}), m.triangles.push_back({2 * n, j, i});
+  }
+  return m;
+}
+
+TEST(Repair, HoleFillingDoesNotDependOnTheHeapHistory) {
+  // A tilted roof ridge along x (16 sides) and a tilted crown of alternating heights (40 sides).
+  const TriMesh ridge = open_tube(16, [](int, double x, double y) { return 0.05 * x + 0.001 * std::abs(y); });
+  const TriMesh crown = open_tube(40, [](int k, double x, double) { return 0.05 * x + 0.001 * (k % 2); });
+  for (const TriMesh* m : {&ridge, &crown}) {
+    auto r = repair_mesh(*m);
+    ASSERT_EQ(r.report.holes_filled, 1u);
+    EXPECT_TRUE(r.report.closed);
+  }
+  expect_repair_independent_of_heap(ridge, "ridge");
+  expect_repair_independent_of_heap(crown, "crown");
+}
+
+// The real case: contactdb+toothpaste built another mesh (and object cache file) after another object.
+TEST(Repair, ToothpasteIsTheSameAloneAndAfterOtherObjects) {
+  FUNCO_REQUIRE_DATA();
+  const TriMesh tooth = load_mesh(mesh_path(test::data_dir(), "contactdb+toothpaste"));
+  const uint64_t alone = mesh_hash(repair_mesh(tooth).mesh);
+  repair_mesh(load_mesh(mesh_path(test::data_dir(), "contactdb+stapler")));
+  EXPECT_EQ(mesh_hash(repair_mesh(tooth).mesh), alone) << "after contactdb+stapler";
+  expect_repair_independent_of_heap(tooth, "contactdb+toothpaste");
 }
 
 TEST(MeshIo, StlRoundTripWeldsVertices) {
