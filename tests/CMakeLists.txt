@@ -78,6 +78,10 @@ funco_cli_test(jobs_huge 2 "--jobs" --jobs 100000000 hands --hand parametric)
 funco_cli_test(train_epochs_negative 2 "--epochs" train --epochs -1 --grasps x.csv)
 funco_cli_test(train_lr_negative 2 "--lr" train --lr -1 --grasps x.csv)
 funco_cli_test(train_batch_zero 2 "--batch" train --batch 0 --grasps x.csv)
+funco_cli_test(train_batch_huge 2 "--batch" train --batch 100000 --grasps x.csv)
+# A config file gets the checkpoint's bounds, field by field, before the grasps are read or anything is sized.
+funco_cli_test(train_config_huge 2 "huge_config.json: model config: node_dim 1000000 is outside \\[1, 4096\\]"
+               train --config ${CMAKE_CURRENT_SOURCE_DIR}/cli/huge_config.json --grasps x.csv --out x)
 funco_cli_test(generate_n_huge 2 "--n" generate --hand parametric --n 2000000000 --out x.csv)
 funco_cli_test(synth_n_huge 2 "--n" synth --hand parametric --object box --n 3000000000 --out x.csv)
 funco_cli_test(synth_seed_negative 2 "--seed" synth --hand parametric --object box --seed -1 --out x.csv)

@@ -90,6 +90,7 @@ Checkpoint load_checkpoint(const std::filesystem::path& path) {
   if (data_bytes > bytes.size()) throw CorruptCache(where + ": data section size out of range");
   r.get_raw(data.data(), data_bytes);
   if (!r.at_end()) throw CorruptCache(where + ": trailing bytes after the data section");
+  uint64_t total = 0;  // bytes of all tensors: the writer lays them out apart, so they fit the data section together
   for (auto& e : table) {
     // The element count is multiplied out with overflow checks: a hostile shape must not wrap to a small size.
     uint64_t nb = sizeof(float);
@@ -98,8 +99,13 @@ Checkpoint load_checkpoint(const std::filesystem::path& path) {
         throw CorruptCache(where + ": tensor '" + e.name + "' of shape " + shape_str(e.shape) + " is larger than the data section");
     if (e.off > data_bytes || nb > data_bytes - e.off)
       throw CorruptCache(where + ": tensor '" + e.name + "' lies outside the data section");
+    // Tensors sharing bytes would each be copied: a small file could claim its data many times over.
+    if ((total += nb) > data_bytes)
+      throw CorruptCache(where + ": tensors hold more bytes than the data section (" + std::to_string(data_bytes) + ")");
+  }
+  for (auto& e : table) {
     Tensor t = Tensor::empty(e.shape);
-    std::memcpy(t.data(), data.data() + e.off, nb);
+    std::memcpy(t.data(), data.data() + e.off, size_t(t.numel()) * sizeof(float));
     ck.tensors.emplace_back(e.name, std::move(t));
   }
   return ck;

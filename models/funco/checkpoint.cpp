@@ -1,6 +1,7 @@
 #include "models/funco/checkpoint.hpp"
 
 #include "pipeline/core/error.hpp"
+#include "pipeline/core/format.hpp"
 #include "training/vqvae_training.hpp"
 
 namespace funco::model {
@@ -21,6 +22,20 @@ void save_funco_checkpoint(const std::filesystem::path& path, const FuncoModel& 
   nn::save_checkpoint(path, ck);
 }
 
+// InputError naming `where` when the checkpoint's "model." tensors hold fewer weights than `c` asks for. Its tensors
+// are what the file holds, so this bounds the model by the file's length: a config within validate()'s bounds may
+// still ask for 2e8 weights (0.8 GB) that the file does not have. Called before the model is built.
+static void check_funco_weights(const FuncoConfig& c, const nn::Checkpoint& ck, const std::string& where) {
+  double stored = 0;
+  for (auto& [name, t] : ck.tensors)
+    if (name.rfind("model.", 0) == 0) stored += double(t.numel());
+  if (c.weight_count() > stored)
+    fail_input(where, strprintf("its model config (node_dim %lld, rel_dim %lld, units %lld, ffn_mult %lld, heads %lld, "
+                                "mp_layers %lld) needs at least %.0f weights, the checkpoint holds %.0f",
+                                (long long)c.node_dim, (long long)c.rel_dim, (long long)c.units, (long long)c.ffn_mult,
+                                (long long)c.heads, (long long)c.mp_layers, c.weight_count(), stored));
+}
+
 LoadedFunco load_funco_checkpoint(const std::filesystem::path& path) {
   const std::string where = path.string();
   LoadedFunco out;
@@ -33,8 +48,9 @@ LoadedFunco load_funco_checkpoint(const std::filesystem::path& path) {
   }
   if (!j.is_object() || j.value("format", std::string()) != "funco" || !j.contains("funco") || !j.contains("vqvae"))
     fail_input(where, "not a FunCo model checkpoint (no funco/vqvae config)");
-  out.config = FuncoConfig::from_json(j["funco"].dump(), where);
+  out.config = FuncoConfig::from_json(j["funco"].dump(), where);  // bounded field by field
   out.meta = j.value("meta", nlohmann::json::object());
+  check_funco_weights(out.config, out.raw, where);
   out.model = std::make_unique<FuncoModel>(out.config);
   nn::load_model(out.raw, *out.model, where);
   const nn::VqVaeConfig vq_config = nn::VqVaeConfig::from_json(j["vqvae"].dump(), where);

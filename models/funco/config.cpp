@@ -1,12 +1,17 @@
 #include "models/funco/config.hpp"
 
 #include <algorithm>
+#include <cfloat>
+#include <cmath>
 #include <filesystem>
 #include <stdexcept>
+#include <type_traits>
 
 #include <nlohmann/json.hpp>
 
+#include "models/funco/model.hpp"  // kOnGeom, kNnGeom (and kNodeAttr) for weight_count
 #include "pipeline/core/error.hpp"
+#include "pipeline/core/format.hpp"
 #include "pipeline/core/io.hpp"
 
 namespace funco::model {
@@ -47,38 +52,67 @@ static FuncoConfig preset(const std::string& n) {
   return cpu_config();
 }
 
+// Upper bounds with a wide margin over the presets (paper: D 256, Dr 64, 6 units, 8 heads, FFN x4, PointNet up to
+// 256, 3 message rounds, T 1000, batch 48 x 10 timesteps), so that a damaged or hostile config — a checkpoint's, or a
+// file given to `train --config` — is refused by its field before anything is sized from it.
 void FuncoConfig::validate() const {
-  auto need = [](bool ok, const char* what) {
-    if (!ok) throw std::invalid_argument(std::string("model config: ") + what);
+  auto need = [](bool ok, const std::string& what) {
+    if (!ok) throw std::invalid_argument("model config: " + what);
+  };
+  auto range = [&](const char* field, double v, double lo, double hi) {
+    need(v >= lo && v <= hi, strprintf("%s %.10g is outside [%g, %g]", field, v, lo, hi));
   };
   need(slots == 25, "slots must be 25 (the annotation schema)");
-  need(node_dim > 0 && heads > 0 && node_dim % heads == 0, "node_dim must be a positive multiple of heads");
-  need(rel_dim > 0 && units > 0 && ffn_mult > 0 && mp_layers >= 0, "rel_dim, units, ffn_mult must be positive");
-  need(!pointnet.empty(), "pointnet needs at least one layer");
-  for (auto w : pointnet) need(w > 0, "pointnet widths must be positive");
-  need(object_dim > 0, "object_dim must be positive");
-  need(max_hops >= 1 && length_unit > 0, "max_hops and length_unit must be positive");
-  need(T >= 2 && beta_start > 0 && beta_end >= beta_start && beta_end < 1, "need T >= 2 and 0 < beta_start <= beta_end < 1");
-  need(ddim_steps >= 1 && ddim_steps <= T, "ddim_steps must be in [1, T]");
+  range("node_dim", double(node_dim), 1, 4096);
+  range("heads", double(heads), 1, 128);
+  need(node_dim % heads == 0, "node_dim must be a multiple of heads");
+  range("rel_dim", double(rel_dim), 1, 4096);
+  range("units", double(units), 1, 64);
+  range("ffn_mult", double(ffn_mult), 1, 32);
+  range("mp_layers", double(mp_layers), 0, 64);
+  range("pointnet layers", double(pointnet.size()), 1, 16);
+  for (auto w : pointnet) range("pointnet width", double(w), 1, 8192);
+  range("object_dim", double(object_dim), 1, 8192);
+  range("max_hops", double(max_hops), 1, 64);
+  range("length_unit", length_unit, 1e-4, 10);
+  range("T", double(T), 2, 100000);
+  need(beta_start > 0 && beta_end >= beta_start && beta_end < 1, "need 0 < beta_start <= beta_end < 1");
+  range("ddim_steps", double(ddim_steps), 1, double(T));
   need(ddim_eta >= 0 && noise_scale >= 0, "ddim_eta and noise_scale must be >= 0");
   need(lambda_p >= 0 && lambda_c >= 0 && contact_threshold > 0, "loss weights must be >= 0");
-  need(lr > 0 && lr_step > 0 && lr_gamma > 0 && epochs >= 0, "lr, lr_step, lr_gamma must be positive");
+  range("lr", lr, 1e-12, 10);  // as train --lr
+  need(lr_gamma > 0, "lr_gamma must be positive");
+  range("lr_step", double(lr_step), 1, 100000);
+  range("epochs", double(epochs), 0, 100000);
   need(ema >= 0 && ema < 1, "ema must be in [0, 1)");
-  need(batch > 0 && timesteps_per_grasp > 0 && surface_points > 0 && clip >= 0, "batch, timesteps_per_grasp, surface_points must be positive");
-  // Upper bounds far above any real model (the paper's is 12.8 M parameters), so that a damaged or hostile
-  // config is refused instead of allocating terabytes.
-  need(node_dim <= 8192 && heads <= 256 && rel_dim <= 8192 && units <= 256 && ffn_mult <= 64 && mp_layers <= 256,
-       "node_dim <= 8192, heads <= 256, rel_dim <= 8192, units <= 256, ffn_mult <= 64, mp_layers <= 256");
-  need(pointnet.size() <= 64 && object_dim <= 65536, "pointnet has at most 64 layers, object_dim <= 65536");
-  for (auto w : pointnet) need(w <= 65536, "pointnet widths must be <= 65536");
-  // A rough parameter count (the square terms dominate) must stay below 2e9.
-  double params = double(units) * double(8 + 4 * ffn_mult) * double(node_dim) * double(node_dim) +
-                  double(mp_layers) * 4.0 * double(node_dim + rel_dim) * double(node_dim + rel_dim);
-  for (auto w : pointnet) params += double(w) * double(w);
-  need(params <= 2e9, "more than 2e9 parameters (node_dim, units, ffn_mult, mp_layers too large)");
-  need(T <= 100000 && max_hops <= 1024, "T <= 100000, max_hops <= 1024");
-  need(batch <= (1 << 20) && timesteps_per_grasp <= 10000 && surface_points <= (1 << 20) && epochs <= 100000,
-       "batch <= 2^20, timesteps_per_grasp <= 10000, surface_points <= 2^20, epochs <= 100000");
+  need(clip >= 0, "clip must be >= 0");
+  range("batch", double(batch), 1, 65536);
+  range("timesteps_per_grasp", double(timesteps_per_grasp), 1, 1000);
+  range("batch x timesteps_per_grasp", double(batch) * double(timesteps_per_grasp), 1, 1 << 18);  // rows of a step
+  range("surface_points", double(surface_points), 1, 65536);
+  // The fields above bound each width; together they could still ask for 1e11 weights (0.4 TB).
+  need(weight_count() <= 2e8, strprintf("%.3g weights is more than 2e8 (node_dim, units, ffn_mult, rel_dim, heads, "
+                                        "mp_layers or pointnet too large)", weight_count()));
+}
+
+double FuncoConfig::weight_count() const {
+  const double D = double(node_dim), Dr = double(rel_dim), H = double(heads), F = double(ffn_mult);
+  auto chain = [](std::initializer_list<double> dims) {  // an MLP's weights
+    double n = 0;
+    for (auto it = dims.begin(); std::next(it) != dims.end(); ++it) n += *it * *std::next(it);
+    return n;
+  };
+  double n = 0, in = 4;  // FuncoModel's constructor, in its order
+  for (auto w : pointnet) n += in * double(w), in = double(w);
+  n += chain({in + kNodeAttr, D, D});
+  n += double(mp_layers) * chain({2 * D, D, D});
+  n += chain({double(kNnGeom + max_hops + 2), Dr, Dr});
+  n += chain({double(object_dim), D, D}) + chain({D, D, D}) + 6 * D;  // object, time, x_embed
+  const double unit = D * D + 4 * D * D + kOnGeom * Dr + D * Dr + Dr * Dr + Dr * H + H * Dr * D  // time, ON attention
+                      + chain({D, F * D, D})                                                     // ON FFN
+                      + 4 * D * D + kNnGeom * Dr + Dr * Dr + 2 * D * Dr + Dr * Dr + Dr * H + H * Dr * D  // NN attention
+                      + chain({D, F * D, D});                                                    // FFN
+  return n + double(units) * unit + D * 6;  // + head
 }
 
 std::vector<std::string> FuncoConfig::differences(const FuncoConfig& o, std::initializer_list<ConfigPart> parts) const {
@@ -111,6 +145,23 @@ static nlohmann::json parse_object(const std::string& text, const std::string& w
   return j;
 }
 
+// A number is checked before it is converted to its field's type: converting 1e30 to int64, or 1e300 to float, is
+// undefined behaviour, and an integer field given as 2.5 would be truncated silently.
+template <class T>
+static void check_number(const nlohmann::json& v, const char* key, const std::string& where) {
+  if constexpr (std::is_same_v<T, std::vector<int64_t>>) {
+    if (v.is_array())
+      for (auto& e : v) check_number<int64_t>(e, key, where);
+  } else if (v.is_number_float()) {
+    const double d = v.get<double>();
+    if constexpr (std::is_floating_point_v<T>) {
+      if (!(std::abs(d) <= FLT_MAX)) fail_input(where, "model config: " + std::string(key) + " " + v.dump() + " is beyond float's range");
+    } else if (!(std::abs(d) <= 9007199254740992.0 && std::floor(d) == d)) {
+      fail_input(where, "model config: " + std::string(key) + " " + v.dump() + " is not an integer");
+    }
+  }
+}
+
 // `c` with the keys of `j` on top (each must be a config field), validated.
 static FuncoConfig apply(FuncoConfig c, const nlohmann::json& j, const std::string& where) {
   try {
@@ -123,12 +174,16 @@ static FuncoConfig apply(FuncoConfig c, const nlohmann::json& j, const std::stri
 #undef FUNCO_KNOWN
       if (!known) fail_input(where, "unknown config key '" + k + "'");
     }
-#define FUNCO_GET(field, part) c.field = j.value(#field, c.field);
+#define FUNCO_GET(field, part)                                                  \
+  if (j.contains(#field)) check_number<decltype(c.field)>(j[#field], #field, where); \
+  c.field = j.value(#field, c.field);
     FUNCO_CONFIG_FIELDS(FUNCO_GET)
 #undef FUNCO_GET
     c.validate();
   } catch (const InputError&) {
     throw;
+  } catch (const std::invalid_argument& e) {  // validate(): "model config: <field> ..."
+    fail_input(where, e.what());
   } catch (const std::exception& e) {
     fail_input(where, std::string("bad model config: ") + e.what());
   }

@@ -60,7 +60,10 @@ struct FuncoConfig {
   uint64_t seed = 1;
   float ema = 0.f;            // decay of the weight average exported and kept per epoch (0 = off; 0.9997 ≈ 3,300 steps)
 
-  void validate() const;  // std::invalid_argument naming the field
+  void validate() const;  // std::invalid_argument naming the field (and its bounds)
+  // The weights of the model's linear layers (FuncoModel's constructor; no biases or norms): a lower bound of its
+  // parameters, known before the model is built, so a checkpoint's config can be checked against its tensors.
+  double weight_count() const;
   // The fields of `parts` in which this config and `other` differ, in declaration order.
   std::vector<std::string> differences(const FuncoConfig& other, std::initializer_list<ConfigPart> parts) const;
   // The fields that decide what the weights mean (architecture and noise schedule): a warm start and a weight

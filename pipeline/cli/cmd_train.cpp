@@ -23,7 +23,7 @@ Registrar train_cmd("train", "train the FunCo model: --config cpu|paper|tiny|FIL
   sub.add_option("--out", out, "run directory (last.ckpt, loss.csv, loss.png); an existing last.ckpt is resumed");
   sub.add_option("--epochs", epochs, "override the config's epoch count")->check(CLI::Range(int64_t(1), int64_t(100000)));
   sub.add_option("--lr", lr, "override the config's learning rate")->check(CLI::Range(1e-12f, 10.0f));
-  sub.add_option("--batch", batch, "override the config's batch (grasps per step)")->check(CLI::Range(int64_t(1), int64_t(1) << 20));
+  sub.add_option("--batch", batch, "override the config's batch (grasps per step, at most 65536 as in the config)")->check(CLI::Range(int64_t(1), int64_t(65536)));
   sub.add_option("--steps-per-epoch", steps, "steps per epoch (default: train grasps / batch)")->check(CLI::Range(int64_t(0), int64_t(10000000)));
   sub.add_option("--vqvae", vqvae, "frozen VQ-VAE checkpoint (default: the committed models/checkpoints/vqvae.ckpt, else an untrained, seeded encoder)");
   sub.add_option("--init", init, "warm start a new --out from this checkpoint's weights (same architecture; fresh optimiser "

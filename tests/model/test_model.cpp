@@ -94,7 +94,7 @@ TEST(ModelConfig, BaseChainsOverrideInOrderAndCyclesFail) {
   // Sizes a damaged or hostile checkpoint could claim are refused before anything is allocated.
   for (const char* bad : {"{\"node_dim\": 1048576, \"heads\": 4}", "{\"T\": 10000000000, \"ddim_steps\": 20}", "{\"units\": 100000}",
                           "{\"node_dim\": 8192, \"units\": 256, \"heads\": 4}", "{\"pointnet\": [64, 100000000]}"})
-    funco::test::expect_input_error([&] { FuncoConfig::from_json(bad, "ckpt meta"); }, {"ckpt meta", "bad model config"});
+    funco::test::expect_input_error([&] { FuncoConfig::from_json(bad, "ckpt meta"); }, {"ckpt meta", "model config: "});
 }
 
 TEST(ModelConfig, ParameterCounts) {
@@ -106,6 +106,42 @@ TEST(ModelConfig, ParameterCounts) {
   FuncoModel paper(paper_config());
   EXPECT_GT(paper.num_parameters(), 8'000'000);  // paper: 13.041 M trainable (see docs/model.md for the difference)
   EXPECT_LT(paper.num_parameters(), 16'000'000);
+}
+
+// weight_count() is what a checkpoint's tensors are checked against before the model is built: it must stay a lower
+// bound of the parameters the constructor makes (else good checkpoints are refused), and close to them (else the
+// check lets a file claim far more than it holds).
+TEST(ModelConfig, WeightCountIsATightLowerBoundOfTheParameters) {
+  for (const char* n : {"paper", "cpu", "tiny"}) {
+    const FuncoConfig c = FuncoConfig::resolve(n);
+    const double params = double(FuncoModel(c).num_parameters());
+    EXPECT_LE(c.weight_count(), params) << n;
+    EXPECT_GE(c.weight_count(), 0.9 * params) << n;
+  }
+  FuncoConfig wide = tiny_config();
+  wide.node_dim = 64, wide.units = 3, wide.ffn_mult = 3, wide.mp_layers = 2, wide.heads = 4, wide.pointnet = {8, 32, 16};
+  EXPECT_LE(wide.weight_count(), double(FuncoModel(wide).num_parameters()));
+  EXPECT_GE(wide.weight_count(), 0.9 * double(FuncoModel(wide).num_parameters()));
+}
+
+// Each bound names its field, value and range; the presets lie well inside them.
+TEST(ModelConfig, OutOfRangeFieldsAreNamedWithTheirBounds) {
+  const std::pair<const char*, const char*> bad[] = {
+      {"{\"node_dim\": 1000000, \"heads\": 4}", "node_dim 1000000 is outside [1, 4096]"},
+      {"{\"T\": 1000000000}", "T 1000000000 is outside [2, 100000]"},
+      {"{\"units\": 65}", "units 65 is outside [1, 64]"},
+      {"{\"pointnet\": [64, 100000000]}", "pointnet width 100000000 is outside [1, 8192]"},
+      {"{\"batch\": 60000, \"timesteps_per_grasp\": 1000}", "batch x timesteps_per_grasp 60000000 is outside"},
+      {"{\"surface_points\": 1e7}", "surface_points"},
+      {"{\"node_dim\": 2048, \"units\": 8, \"ffn_mult\": 4, \"heads\": 4}", "is more than 2e8"},
+      // integers given as floats: 1e30 would be converted with undefined behaviour, 2.5 truncated
+      {"{\"units\": 1e30}", "units 1e+30 is not an integer"},
+      {"{\"units\": 2.5}", "units 2.5 is not an integer"},
+      {"{\"pointnet\": [64, 1e300]}", "pointnet 1e+300 is not an integer"},
+      {"{\"lr\": 1e300}", "lr 1e+300 is beyond float's range"}};
+  for (auto [json, message] : bad)
+    funco::test::expect_input_error([&] { FuncoConfig::from_json(json, "cfg.json"); }, {"cfg.json", message});
+  for (const char* n : {"paper", "cpu", "tiny"}) EXPECT_NO_THROW(FuncoConfig::resolve(n).validate()) << n;
 }
 
 // compose_poses + parts_to_object on the x0 of a grasp put the part points where forward kinematics does.
@@ -291,6 +327,33 @@ TEST(ModelCheckpoint, AnEmbeddedVqVaeConfigLargerThanItsWeightsIsRefusedBeforeBu
   funco::test::AddressSpaceLimit limit(size_t(512) << 20);
   funco::test::expect_input_error([&] { load_funco_checkpoint(dir / "big_vq.ckpt"); },
                                   {"big_vq.ckpt (embedded VQ-VAE)", "weights, the checkpoint holds"});
+}
+
+// A FunCo checkpoint whose config claims a huge model is refused by the field, or by its weights against the
+// tensors the file holds, before the model is built: node_dim 1024 x 6 units is within every field's bound but
+// asks for 1.65e8 weights (661 MB; std::bad_alloc under the 256 MB limit without the check).
+TEST(ModelCheckpoint, AConfigLargerThanItsWeightsIsRefusedBeforeBuilding) {
+  FuncoModel model(tiny_config());
+  nn::VqVae vq(nn::VqVaeConfig{});
+  fs::path dir = make_temp_dir("model_ckpt_big");
+  save_funco_checkpoint(dir / "m.ckpt", model, vq, nullptr, {});
+  const nn::Checkpoint ck = nn::load_checkpoint(dir / "m.ckpt");
+  auto edited = [&](const std::string& name, const nlohmann::json& fields) {
+    nn::Checkpoint e = ck;
+    nlohmann::json j = nlohmann::json::parse(e.config);
+    for (auto& [k, v] : fields.items()) j["funco"][k] = v;
+    e.config = j.dump();
+    nn::save_checkpoint(dir / name, e);
+    return dir / name;
+  };
+  const fs::path wide = edited("wide.ckpt", {{"node_dim", 1000000}});
+  const fs::path steps = edited("steps.ckpt", {{"T", 1000000000}});
+  const fs::path big = edited("big.ckpt", {{"node_dim", 1024}, {"units", 6}, {"ffn_mult", 4}, {"heads", 4}});
+  funco::test::AddressSpaceLimit limit(size_t(256) << 20);
+  funco::test::expect_input_error([&] { load_funco_checkpoint(wide); }, {"wide.ckpt", "node_dim 1000000 is outside"});
+  funco::test::expect_input_error([&] { load_funco_checkpoint(steps); }, {"steps.ckpt", "T 1000000000 is outside"});
+  funco::test::expect_input_error([&] { load_funco_checkpoint(big); },
+                                  {"big.ckpt", "node_dim 1024", "units 6", "needs at least 165296408 weights, the checkpoint holds"});
 }
 
 TEST(ModelCheckpoint, AverageIsTheElementwiseMean) {

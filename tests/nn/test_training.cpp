@@ -225,6 +225,25 @@ TEST(NnCheckpoint, DamagedOrMismatchedFilesAreClearErrors) {
     body.append(reinterpret_cast<const char*>(&h), 8);
     expect_error(body, "larger than the data section");
   }
+  // A tensor that shares the bytes of another (a hostile file could list the same data many times over and have each
+  // copy materialised): refused, since the tensors together hold more bytes than the data section.
+  {
+    std::string body = bytes.substr(0, bytes.size() - 8);
+    const size_t w = body.find("mlp.0.weight"), b = body.find("mlp.0.bias");
+    ASSERT_NE(w, std::string::npos);
+    ASSERT_NE(b, std::string::npos);
+    int64_t numel = 0;
+    for (auto& [name, t] : load_checkpoint(path).tensors)
+      if (name == "model.mlp.0.weight") numel = t.numel();
+    ASSERT_GT(numel, 1);
+    uint64_t weight_off;
+    std::memcpy(&weight_off, body.data() + w + 12 + 4 + 16, 8);
+    std::memcpy(body.data() + b + 10 + 4, &numel, 8);           // the bias (1 dim) as long as the weight ...
+    std::memcpy(body.data() + b + 10 + 4 + 8, &weight_off, 8);  // ... on the weight's bytes
+    const uint64_t h = funco::hash64(body.data(), body.size());
+    body.append(reinterpret_cast<const char*>(&h), 8);
+    expect_error(body, "tensors hold more bytes than the data section");
+  }
   // A model of another size: the error names the file and the parameter.
   Rng r2(7);
   TinyNet bigger(r2, 16);
