@@ -85,6 +85,13 @@ funco_cli_test(train_config_huge 2 "huge_config.json: model config: node_dim 100
 funco_cli_test(generate_n_huge 2 "--n" generate --hand parametric --n 2000000000 --out x.csv)
 funco_cli_test(synth_n_huge 2 "--n" synth --hand parametric --object box --n 3000000000 --out x.csv)
 funco_cli_test(synth_seed_negative 2 "--seed" synth --hand parametric --object box --seed -1 --out x.csv)
+# Counts in the billions are refused up front naming the flag (before a checkpoint, hand or object is loaded).
+funco_cli_test(generate_ddim_steps_huge 2 "--ddim-steps: Value 2000000000 not in range" generate --hand parametric --ddim-steps 2000000000 --out x.csv)
+funco_cli_test(grasps_hand_target_huge 2 "--hand-target 'allegro=2000000000': N is outside \\[0, 100000\\]"
+               grasps --build --cached --hand-target allegro=2000000000 --out x.fgs)
+funco_cli_test(grasps_hand_target_junk 2 "--hand-target 'allegro=5x': N is not a whole number" grasps --build --cached --hand-target allegro=5x --out x.fgs)
+funco_cli_test(synth_set_count_huge 2 "--set refine_iterations: 3e\\+09 is not a whole number in \\[0, 100000\\]"
+               synth --hand parametric --object box --set refine_iterations=3e9 --out x.csv)
 funco_cli_test(eval_perturb_huge 2 "--perturb-wrist" eval --grasps x.csv --perturb-wrist 1e100)
 funco_cli_test(eval_perturb_over_1m 2 "--perturb-wrist" eval --grasps x.csv --perturb-wrist 1.5)
 # The global --jobs after a sub-command (fallthrough) keeps its range; the sub-commands' own numeric options too.

@@ -4,6 +4,7 @@
 
 #include "pipeline/core/cache.hpp"
 #include "pipeline/core/error.hpp"
+#include "pipeline/core/format.hpp"
 #include "pipeline/core/io.hpp"
 #include "pipeline/core/parallel.hpp"
 #include "pipeline/core/progress.hpp"
@@ -46,6 +47,9 @@ ObjectModel load_object(const fs::path& cache_root, const ObjectEntry& e, const 
   StageCache cache(cache_root, "objects", kObjectsStageVersion);
   // Read once: the model is built from the very bytes the key hashes (a mesh replaced meanwhile cannot be cached
   // under the other's hash).
+  std::error_code size_ec;  // an absurd file is refused before it is read (a missing one is read_file's to report)
+  if (const auto bytes = fs::file_size(e.mesh_path, size_ec); !size_ec && bytes > kMaxObjectFileBytes)
+    fail_input(e.mesh_path.string(), strprintf("%ju bytes, more than an object mesh may have (%ju)", bytes, kMaxObjectFileBytes));
   const std::string mesh_bytes = read_file(e.mesh_path);
   const json key = object_cache_key(hash64(mesh_bytes), opt);
   const fs::path blob = cache.path(e.name, ".bin");
@@ -59,7 +63,9 @@ ObjectModel load_object(const fs::path& cache_root, const ObjectEntry& e, const 
   }
   ObjectBuildOptions o = opt;
   o.sdf.jobs = 1;
-  ObjectModel m = build_object_model(e.name, load_mesh(mesh_bytes, e.mesh_path), o);
+  TriMesh mesh = load_mesh(mesh_bytes, e.mesh_path);
+  check_object_mesh(mesh, e.mesh_path.string());  // before the repair and the SDF
+  ObjectModel m = build_object_model(e.name, mesh, o);
   fs::create_directories(cache.dir());
   save_blob(blob, kBlobKind, kBlobVersion, m.serialize());
   cache.commit(e.name, key, {blob});

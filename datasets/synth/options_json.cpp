@@ -1,10 +1,12 @@
 #include "datasets/synth/synthesizer.hpp"
 
+#include <cmath>
 #include <map>
 #include <stdexcept>
 
 #include "models/hand/surface_depth.hpp"
 #include "pipeline/core/error.hpp"
+#include "pipeline/core/format.hpp"
 
 namespace funco::synth {
 
@@ -36,6 +38,9 @@ nlohmann::json options_json(const SynthOptions& o) {
           {"max_attempts_per_grasp", o.max_attempts_per_grasp}};
 }
 
+// The largest count `set_option` takes (the defaults are at most 150; SynthOptions::validate bounds each count too).
+constexpr int kMaxSynthCount = 100000;
+
 void set_option(SynthOptions& o, const std::string& name, double v) {
   EnergyWeights& w = o.weights;
   const std::map<std::string, double*> real = {
@@ -52,8 +57,15 @@ void set_option(SynthOptions& o, const std::string& name, double v) {
                                                {"min_fingers", &o.min_fingers}, {"max_attempts_per_grasp", &o.max_attempts_per_grasp},
                                                {"min_samples_per_link", &o.min_samples_per_link},
                                                {"max_samples_per_link", &o.max_samples_per_link}};
+  // Counts (steps, iterations, attempts, samples) are sized from directly: a whole number up to kMaxSynthCount, not
+  // 1e10 (whose conversion to int is undefined behaviour) or 2.5 (truncated); a real must be finite.
+  if (!std::isfinite(v)) fail_input("--set " + name, "value " + std::to_string(v) + " is not finite");
   if (auto it = real.find(name); it != real.end()) *it->second = v;
-  else if (auto jt = integer.find(name); jt != integer.end()) *jt->second = int(v);
+  else if (auto jt = integer.find(name); jt != integer.end()) {
+    if (!(v >= 0 && v <= kMaxSynthCount && std::floor(v) == v))
+      fail_input("--set " + name, strprintf("%g is not a whole number in [0, %d]", v, kMaxSynthCount));
+    *jt->second = int(v);
+  }
   else if (name == "self_collision") o.self_collision = v != 0;
   else fail_input("SynthOptions", "unknown option '" + name + "'");
 }

@@ -45,7 +45,7 @@ void SynthOptions::validate() const {
   check(max_backoff >= 0, "max_backoff must be >= 0");
   check(close_steps >= 1 && close_steps <= 10000, "close_steps must be in [1, 10000]");
   check(touch_distance >= 0, "touch_distance must be >= 0");
-  check(refine_iterations >= 0, "refine_iterations must be >= 0");
+  check(refine_iterations >= 0 && refine_iterations <= 100000, "refine_iterations must be in [0, 100000]");
   check(lm_lambda > 0, "lm_lambda must be > 0");
   check(max_step_translation > 0 && max_step_rotation > 0 && max_step_joint > 0, "max step sizes must be > 0");
   check(max_penetration >= 0 && start_penetration >= 0, "penetration thresholds must be >= 0");
@@ -54,10 +54,11 @@ void SynthOptions::validate() const {
   check(min_fingers >= 0, "min_fingers must be >= 0");
   check(min_opposition >= -1 && min_opposition <= 1, "min_opposition must be in [-1, 1]");
   check(max_palm_distance > 0, "max_palm_distance must be > 0");
-  check(sample_spacing > 0 && min_samples_per_link >= 1 && max_samples_per_link >= min_samples_per_link,
-        "sample spacing must be > 0 and 1 <= min_samples_per_link <= max_samples_per_link");
+  check(sample_spacing > 0 && min_samples_per_link >= 1 && max_samples_per_link >= min_samples_per_link &&
+            max_samples_per_link <= 100000,
+        "sample spacing must be > 0 and 1 <= min_samples_per_link <= max_samples_per_link <= 100000");
   check(check_penetration >= 0, "check_penetration must be >= 0");
-  check(max_attempts_per_grasp >= 1, "max_attempts_per_grasp must be >= 1");
+  check(max_attempts_per_grasp >= 1 && max_attempts_per_grasp <= 100000, "max_attempts_per_grasp must be in [1, 100000]");
   const EnergyWeights& w = weights;
   check(w.contact >= 0 && w.palm_weight >= 0 && w.force_closure >= 0 && w.penetration >= 0 && w.self >= 0 && w.link_self >= 0 && w.limit >= 0,
         "energy weights must be >= 0");

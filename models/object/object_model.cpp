@@ -1,13 +1,28 @@
 #include "models/object/object_model.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <random>
 
 #include "models/object/exact.hpp"
 #include "pipeline/core/error.hpp"
+#include "pipeline/core/format.hpp"
 
 namespace funco::object {
+
+void check_object_mesh(const TriMesh& m, const std::string& where) {
+  if (m.num_triangles() > kMaxObjectTriangles)
+    fail_input(where, strprintf("%zu triangles, more than an object may have (%zu)", m.num_triangles(), kMaxObjectTriangles));
+  double radius = 0;
+  for (const auto& v : m.vertices) {
+    if (!v.allFinite()) fail_input(where, "a vertex is not finite");
+    radius = std::max(radius, v.norm());
+  }
+  if (radius > kMaxObjectRadius)
+    fail_input(where, strprintf("vertices up to %.4g m from the object frame's origin, beyond %.4g m (object meshes are "
+                                "in metres, centred)", radius, kMaxObjectRadius));
+}
 
 nlohmann::json SdfCheck::to_json() const {
   return {{"points", points}, {"max_abs_error", max_abs_error}, {"half_diagonal", half_diagonal}, {"sign_errors", sign_errors}};

@@ -2,6 +2,7 @@
 // Everything the toolkit knows about one object, built from its mesh: repaired mesh, repair report,
 // mass properties, surface samples + normals, scale, SDF grid and the SDF accuracy check. Serialisable
 // into one checksummed cache blob (see stages/objects.hpp for the cached loader).
+#include <cstdint>
 #include <string>
 
 #include <nlohmann/json.hpp>
@@ -13,6 +14,15 @@
 #include "models/object/sdf.hpp"
 
 namespace funco::object {
+
+// The sizes an object mesh may have (the data's largest: 82 176 triangles, 0.2 m from its origin, a 4 MB file):
+// the repair, samples and SDF cost grows with the triangles, and the SDF box with the extent. Beyond them the mesh
+// is refused, naming its file, before any of that work.
+inline constexpr size_t kMaxObjectTriangles = 2'000'000;
+inline constexpr double kMaxObjectRadius = 2.0;                  // m: every vertex within this of the frame's origin
+inline constexpr uintmax_t kMaxObjectFileBytes = uintmax_t(1) << 30;  // checked before the file is read
+// InputError naming `where` for a mesh beyond kMaxObjectTriangles or kMaxObjectRadius, or with a non-finite vertex.
+void check_object_mesh(const TriMesh& m, const std::string& where);
 
 struct ObjectBuildOptions {
   SdfOptions sdf;

@@ -68,7 +68,8 @@ Registrar gen_cmd("generate", "generate grasps: --hand H --object O|--cloud FILE
   sub.add_option("--ckpt", ckpt, "trained checkpoint (funco train ... --out DIR → DIR/last.ckpt; default: the committed one)");
   sub.add_option("--out", out, "grasp file to write (.csv, .jsonl, .fgs)");
   sub.add_option("--seed", o.seed, "sampling seed")->check(CLI::NonNegativeNumber);
-  sub.add_option("--ddim-steps", o.sampling.steps, "DDIM steps, at most the checkpoint's T (default: the checkpoint's, the paper's 20)");
+  sub.add_option("--ddim-steps", o.sampling.steps, "DDIM steps, at most the checkpoint's T (at most 100000; default: the checkpoint's, the paper's 20)")
+      ->check(CLI::Range(int64_t(1), int64_t(100000)));
   sub.add_option("--eta", o.sampling.eta, "DDIM η: 0 deterministic, 1 the paper's (default: the checkpoint's)")->check(CLI::Range(0.0, 1.0));
   sub.add_option("--noise-scale", o.sampling.noise_scale, "DDIM injected-noise scale (default: the checkpoint's, the paper's 0.2)")->check(CLI::Range(0.0, 100.0));
   auto* refine = sub.add_flag_callback("--refine", [] { o.refinement = GenerateOptions::Refinement::full; },

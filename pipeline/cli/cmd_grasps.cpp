@@ -6,6 +6,7 @@
 //   --stats [--file F]: per hand, split and object counts and diversity (default: the committed set).
 // Under mpirun (docs/scaling.md) --build splits the pairs and --filter each pair's grasps over the ranks; rank 0
 // writes --out. The other modes run in one process.
+#include <charconv>
 #include <cstdio>
 #include <sstream>
 
@@ -53,7 +54,7 @@ Registrar grasps_cmd("grasps", "training grasp set: synthesise + filter (--build
   sub.add_option("--objects", opt.objects, "objects (default: every present object of --split; with --filter: only these)")->delimiter(',');
   sub.add_option("--split", opt.split, "object split for the default objects")->check(CLI::IsMember({"train", "validate"}));
   sub.add_option("--target", opt.target, "filtered grasps per hand x object")->check(CLI::Range(0, 100000));
-  sub.add_option("--hand-target", hand_targets, "per-hand target, HAND=N (repeatable)");
+  sub.add_option("--hand-target", hand_targets, "per-hand target, HAND=N with N in [0, 100000] (repeatable)");
   sub.add_option("--round", opt.round, "candidates per round (the unit of resumption)")->check(CLI::Range(1, 10000));
   sub.add_option("--max-candidates", opt.max_candidates, "candidates per hand x object at most")->check(CLI::Range(1, 1000000));
   sub.add_option("--seed", opt.seed, "generation seed")->check(CLI::NonNegativeNumber);
@@ -63,6 +64,17 @@ Registrar grasps_cmd("grasps", "training grasp set: synthesise + filter (--build
   sub.callback([&g] {
     if (int(build) + int(stats) + int(!filter_file.empty()) + int(candidates > 0) + int(!merge.empty()) != 1)
       throw InputError("grasps: give exactly one of --build, --candidates N, --filter FILE, --merge FILES, --stats");
+    for (const auto& ht : hand_targets) {
+      auto eq = ht.find('=');
+      if (eq == std::string::npos) throw InputError("--hand-target '" + ht + "': expected HAND=N");
+      // The whole of N, within --target's range (std::stoi took "5x" as 5 and 2e9 as a target).
+      int n = -1;
+      const char *first = ht.data() + eq + 1, *last = ht.data() + ht.size();
+      auto [end, ec] = std::from_chars(first, last, n);
+      if (ec != std::errc() || end != last || first == last) throw InputError("--hand-target '" + ht + "': N is not a whole number");
+      if (n < 0 || n > 100000) throw InputError("--hand-target '" + ht + "': N is outside [0, 100000] (as --target)");
+      opt.hand_target[ht.substr(0, eq)] = n;
+    }
     if (opt.hands.size() == 1 && opt.hands[0] == "all") opt.hands = registered_hands();
     if (margin.wrist_m > 0 && filter_file.empty()) throw InputError("grasps: --robust-wrist needs --filter FILE");
     if (dist::size() > 1 && !build && filter_file.empty())
@@ -112,15 +124,6 @@ Registrar grasps_cmd("grasps", "training grasp set: synthesise + filter (--build
       if (!dist::is_root()) return;  // rank 0 wrote --out and reports
       emit(g, j, j["survivors"].dump() + " of " + j["grasps"].dump() + " grasps survive the filter -> " + out + "\n");
       return;
-    }
-    for (const auto& ht : hand_targets) {
-      auto eq = ht.find('=');
-      if (eq == std::string::npos) throw InputError("--hand-target '" + ht + "': expected HAND=N");
-      try {
-        opt.hand_target[ht.substr(0, eq)] = std::stoi(ht.substr(eq + 1));
-      } catch (const std::exception&) {
-        throw InputError("--hand-target '" + ht + "': N is not a number");
-      }
     }
     // Continue from the set being rebuilt (e.g. the committed one in a fresh clone) unless told otherwise.
     if (opt.resume_from.empty() && !no_resume && std::filesystem::path(out).extension() == ".fgs") opt.resume_from = out;

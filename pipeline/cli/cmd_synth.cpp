@@ -81,16 +81,13 @@ Registrar reg("synth", "synthesise candidate grasps for a hand x object (--filte
   sub.add_option("--n", n, "candidates wanted")->check(CLI::Range(1, 100000));
   sub.add_option("--seed", seed, "seed (candidates are deterministic per seed and n)")->check(CLI::NonNegativeNumber);
   sub.add_option("--out", out, "grasp file to write (.csv, .jsonl, .fgs; docs/formats.md)");
-  sub.add_option("--set", sets, "override an option, NAME=VALUE (SynthOptions field or energy weight name)");
+  sub.add_option("--set", sets, "override an option, NAME=VALUE (SynthOptions field or energy weight name; counts are whole numbers up to 100000)");
   sub.add_option("--render", render_dir, "write PNGs of the first --renders written grasps into this folder");
   sub.add_option("--renders", renders, "grasps to render with --render")->check(CLI::Range(0, 1000));
   sub.add_flag("--filter", filter, "simulate in filter mode and write only the survivors");
   sub.callback([&g] {
     if (n < 1) throw InputError("synth: --n must be >= 1");
-    auto data = hand == "parametric" ? g.optional_data_dir() : g.data_dir();
-    auto h = load_hand(data, hand);
-    auto obj = load_synth_object(g, object);
-    synth::SynthOptions opt;
+    synth::SynthOptions opt;  // --set first: a bad value is refused before the hand and object are loaded
     opt.jobs = g.jobs;
     for (auto& kv : sets) {
       auto eq = kv.find('=');
@@ -103,6 +100,9 @@ Registrar reg("synth", "synthesise candidate grasps for a hand x object (--filte
       }
       synth::set_option(opt, kv.substr(0, eq), v);
     }
+    auto data = hand == "parametric" ? g.optional_data_dir() : g.data_dir();
+    auto h = load_hand(data, hand);
+    auto obj = load_synth_object(g, object);
     synth::GraspSynthesizer syn(h.model, h.functional, *obj, opt);
     synth::SynthStats st;
     auto recs = syn.generate(n, seed, &st);

@@ -181,3 +181,37 @@ TEST(ObjectsStage, ACacheFileIsTheSameBytesEveryBuildAtAnyJobs) {
     EXPECT_TRUE(read_file(two / name) == bytes) << name << ": the build on 2 threads differs";
   }
 }
+
+// An object mesh far beyond the data's sizes is refused naming its file before the repair and the SDF: a vertex 5 m
+// from the origin (the SDF box would span it), a file over 1 GiB (not even read: a sparse file here), and more than
+// two million triangles.
+TEST(ObjectsStage, AnAbsurdMeshIsRefusedNamingItsFileBeforeTheSdf) {
+  fs::path d = make_temp_dir("absurd_meshes");
+  fs::create_directories(d / "CMapDataset_filtered");
+  write_file_atomic(d / "CMapDataset_filtered" / "split_train_validate_objects.json",
+                    R"({"train": ["prim+far", "prim+huge"], "validate": []})");
+  for (const char* n : {"far", "huge"}) fs::create_directories(d / "data_urdf/object/prim" / n);
+  TriMesh far = make_box({0.05, 0.05, 0.05});
+  for (auto& v : far.vertices) v.x() += 5;
+  save_stl(d / "data_urdf/object/prim/far/far.stl", far);
+  const fs::path huge = d / "data_urdf/object/prim/huge/huge.stl";
+  write_file_atomic(huge, "solid x\n");
+  fs::resize_file(huge, kMaxObjectFileBytes + 1);
+  auto r = stages::run_objects_stage(make_temp_dir("absurd_cache"), read_split(d), small_options());
+  ASSERT_EQ(r.size(), 2u);
+  EXPECT_EQ(r[0].status, "error");
+  EXPECT_THAT(r[0].error, ::testing::HasSubstr("far.stl: vertices up to 5.025 m from the object frame's origin"));
+  EXPECT_THAT(r[0].error, ::testing::HasSubstr("beyond 2 m"));
+  EXPECT_EQ(r[1].status, "error");
+  EXPECT_THAT(r[1].error, ::testing::HasSubstr("huge.stl: 1073741825 bytes, more than an object mesh may have"));
+  for (const auto& x : r) EXPECT_FALSE(x.internal_error) << x.error;
+  fs::remove(huge);
+
+  TriMesh many;
+  many.vertices = {{0, 0, 0}, {0.01, 0, 0}, {0, 0.01, 0}};
+  many.triangles.assign(kMaxObjectTriangles + 1, {0, 1, 2});
+  funco::test::expect_input_error([&] { check_object_mesh(many, "many.stl"); },
+                                  {"many.stl: 2000001 triangles, more than an object may have (2000000)"});
+  many.triangles.resize(kMaxObjectTriangles);
+  EXPECT_NO_THROW(check_object_mesh(many, "many.stl"));
+}

@@ -1,6 +1,7 @@
 // Grasp synthesiser (datasets/synth): energy gradient against finite differences, determinism across thread
 // counts, penetration-free multi-finger candidates on the parametric hand, option validation.
 #include <cmath>
+#include <limits>
 
 #include <gtest/gtest.h>
 
@@ -236,6 +237,11 @@ TEST(Synth, BadOptionsAreInputErrors) {
   o = {};
   o.max_attempts_per_grasp = 0;
   test::expect_input_error([&] { make(o); }, {"max_attempts_per_grasp"});
+  for (int* count : {&o.refine_iterations, &o.max_attempts_per_grasp, &o.max_samples_per_link}) {  // upper bounds too
+    o = {};
+    *count = 2000000000;
+    EXPECT_THROW(make(o), InputError);
+  }
   GraspSynthesizer s(f.hand.model, f.hand.functional, f.box, fast_options());
   test::expect_input_error([&] { s.generate(-1, 0); }, {"n must be"});
   // set_option: by field name, reflected in options_json; unknown names are input errors.
@@ -245,6 +251,11 @@ TEST(Synth, BadOptionsAreInputErrors) {
   EXPECT_EQ(options_json(o)["weights"]["link_self"], 42.0);
   EXPECT_EQ(o.min_fingers, 3);
   test::expect_input_error([&] { set_option(o, "bogus", 1); }, {"SynthOptions", "bogus"});
+  // Counts are whole numbers up to 1e5 (3e9 converted to int was undefined behaviour), reals finite.
+  test::expect_input_error([&] { set_option(o, "refine_iterations", 3e9); }, {"--set refine_iterations", "[0, 100000]"});
+  test::expect_input_error([&] { set_option(o, "close_steps", 2.5); }, {"--set close_steps", "not a whole number"});
+  test::expect_input_error([&] { set_option(o, "contact", std::numeric_limits<double>::infinity()); }, {"--set contact", "not finite"});
+  EXPECT_EQ(o.refine_iterations, SynthOptions{}.refine_iterations);  // unchanged by the refused values
   test::expect_input_error([] { demo_object("torus"); }, {"torus"});
 }
 
