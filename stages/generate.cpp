@@ -154,7 +154,10 @@ GenerateSession::GenerateSession(const fs::path& cache_root, const fs::path& dat
 
 GenerateSession::~GenerateSession() = default;
 
-static std::string best_of_suffix(int k) { return k > 1 ? "+best" + std::to_string(k) : ""; }
+// "+bestK" for best_of = K > 1, then "+reclose": how the kept candidate was chosen.
+static std::string selection_suffix(const GenerateOptions& o) {
+  return (o.best_of > 1 ? "+best" + std::to_string(o.best_of) : "") + (o.reclose ? "+reclose" : "");
+}
 
 // Best of K: candidate i + k n (k < K) competes for slot i; the lowest energy wins.
 static void keep_best(const std::vector<double>& energy, const GenerateOptions& opt, GenerateResult& r) {
@@ -167,7 +170,7 @@ static void keep_best(const std::vector<double>& energy, const GenerateOptions& 
       if (energy[c] < energy[pick]) pick = c;
     kept.push_back(std::move(r.grasps[pick]));
     kept.back().score = energy[pick];
-    kept.back().method += best_of_suffix(opt.best_of) + (opt.reclose ? "+reclose" : "");
+    kept.back().method += selection_suffix(opt);
     kept_rms.push_back(r.ik_rms[pick]);
   }
   r.grasps = std::move(kept);
@@ -231,7 +234,7 @@ std::string refinement_suffix(GenerateOptions::Refinement r) {
 }
 
 std::string method_suffix(const GenerateOptions& opt) {
-  return refinement_suffix(opt.refinement) + best_of_suffix(opt.best_of) + (opt.reclose ? "+reclose" : "");
+  return refinement_suffix(opt.refinement) + selection_suffix(opt);
 }
 
 std::vector<double> grasp_energies(const synth::GraspSynthesizer& scorer, const std::vector<grasps::GraspRecord>& records,
