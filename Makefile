@@ -333,7 +333,7 @@ $(PAPER_DIR)/scaling/s%.csv:
 $(PAPER_DIR)/grasps.fgs:
 	$(call paper_step,$(RUN) grasps --merge $(TRAIN_GRASPS)$(comma)$(HELDOUT_SET) --out $@)
 $(PAPER_DIR)/time.json:
-	$(call paper_step,$(RUN) --json bench generate > $@.tmp && mv $@.tmp $@)
+	$(call paper_step,$(RUN) --jobs 1 --json bench generate > $@.tmp && mv $@.tmp $@)
 
 BENCHES ?= hands objects autograd data eval
 bench: build

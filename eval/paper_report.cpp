@@ -337,8 +337,8 @@ void diversity_and_time(Doc& doc, Inputs& in, const TableOne& one, const PaperRe
     t.head = {"method", "s / grasp (batch 1)"};
     t.rows.push_back({"FunCo-Grasp, paper (reported, GPU)", f1(ref.seconds_per_grasp, "%.2f")});
     for (const auto& b : ref.baselines) t.rows.push_back({b.method + " (paper-reported)", opt1(b.seconds, "%.2f")});
-    t.rows.push_back({"paper method (IK only), measured: encode + 20 DDIM + IK, one CPU thread", cell("cpu_batch1_seconds_per_grasp")});
-    t.rows.push_back({"ours, measured: the same + the steps after the IK", cell("committed_cpu_batch1_ours_seconds_per_grasp")});
+    t.rows.push_back({"paper method (IK only), measured: encode + 20 DDIM + IK, one CPU thread (cpu config)", cell("cpu_batch1_seconds_per_grasp")});
+    t.rows.push_back({"ours, measured: the committed checkpoint + the steps after the IK, one CPU thread", cell("committed_cpu_batch1_ours_seconds_per_grasp")});
     doc.table(t);
   }
   note_missing(doc, {in.missing.begin() + long(before), in.missing.end()});
