@@ -253,14 +253,17 @@ void finger_scaling(Doc& doc, Inputs& in, const PaperReference& ref, PaperReport
     t.rows.push_back(r);
   }
   for (bool seen : {true, false}) {
-    std::vector<std::string> r{seen ? "lowest seen" : "lowest unseen"};
+    std::vector<std::string> mean{seen ? "mean seen" : "mean unseen"}, r{seen ? "lowest seen" : "lowest unseen"};
     for (size_t k = 0; k < runs.size(); ++k) {
-      double lo = INFINITY;
+      double lo = INFINITY, sum = 0;
+      int n = 0;
       for (size_t g = 0; g < hands.size(); ++g)
         if (hand_group(hands[g]) == (seen ? HandGroup::seen : HandGroup::unseen) && std::isfinite(values[k][g]))
-          lo = std::min(lo, values[k][g]);
+          lo = std::min(lo, values[k][g]), sum += values[k][g], ++n;
+      mean.push_back(n ? pct(sum / n) : "–");
       r.push_back(std::isfinite(lo) ? pct(lo) : "–");
     }
+    t.rows.push_back(mean);
     t.rows.push_back(r);
     std::vector<std::string> p{seen ? "lowest seen, paper (reported)" : "lowest unseen, paper (reported)"};
     for (const auto& [s, m] : runs) {
