@@ -312,7 +312,9 @@ PAPER_FILES := $(PAPER_DIR)/table1/paper.eval.json $(PAPER_DIR)/table1/ours.eval
                $(foreach v,$(PAPER_VARIANTS),$(PAPER_DIR)/ablation/$(v).eval.json) \
                $(foreach s,$(PAPER_SCALES),$(PAPER_DIR)/scaling/s$(s).eval.json) \
                $(if $(filter 1,$(PAPER_BENCH)),$(PAPER_DIR)/time.json,)
-.PRECIOUS: $(PAPER_DIR)/%.csv $(PAPER_DIR)/train/%/model.ckpt
+# Kept (not intermediate files that make deletes): the grasp files and the trained models.
+.SECONDARY: $(foreach v,$(PAPER_VARIANTS),$(PAPER_DIR)/ablation/$(v).csv $(PAPER_DIR)/train/$(v)/model.ckpt) \
+            $(foreach s,$(PAPER_SCALES),$(PAPER_DIR)/scaling/s$(s).csv)
 paper: build objects
 	$(MAKE) paper-report
 paper-report: $(PAPER_FILES)

@@ -18,6 +18,7 @@ for v in full nofpa nocfa none; do grep -q "^| $v (measured) |" "$md"; done
 grep -q '^| nofpa (paper) | no | yes |' "$md"
 grep -q '^| hand | S = 0.8 | S = 1.2 |' "$md"
 test -s "$tmp/paper/plots/finger_scaling.png"
+test -s "$tmp/paper/scaling/s0.8.csv" && test -s "$tmp/paper/ablation/nofpa.csv" && test -s "$tmp/paper/train/none/model.ckpt"
 test -s "$tmp/paper/report.html"
 grep -q -- '--finger-scale 1.2' "$tmp/paper/commands.txt"
 grep -q 'fpa.*false' <("$funco" --json generate --hand parametric --object shape+box --n 1 --ckpt "$tmp/paper/train/nofpa/model.ckpt")
