@@ -89,7 +89,6 @@ namespace {
 
 // One measured row: the records of one result file as one method.
 struct Measured {
-  fs::path file;
   MethodStats stats;
   std::vector<std::string> hands;  // order_hands
 };
@@ -107,7 +106,7 @@ struct Inputs {
     for (auto& r : records) r.method = rel.stem().string();
     ReportData d = summarize_report(records, "");
     if (d.stats.empty()) fail_input(f.string(), "holds no results");
-    return Measured{f, std::move(d.stats[0]), d.hands};
+    return Measured{std::move(d.stats[0]), d.hands};
   }
 };
 
@@ -121,6 +120,19 @@ std::string ref_of(const std::map<std::string, double>& m, const std::string& ha
 }
 std::string ref1(double v) { return f1(v, "%.2f"); }
 std::string opt1(const std::optional<double>& v, const char* f = "%.1f") { return v ? f1(*v, f) : "–"; }
+std::string hand_heading(const std::string& hand) { return hand + (is_seen_hand(hand) ? " (seen)" : ""); }
+// A row's per-hand cells and its seen / unseen means: the paper's (two decimals) or a measured row's.
+void append_paper(std::vector<std::string>& row, const std::map<std::string, double>& success, double seen, double unseen,
+                  const std::vector<std::string>& hands) {
+  for (const auto& h : hands) row.push_back(ref_of(success, h));
+  row.insert(row.end(), {ref1(seen), ref1(unseen)});
+}
+void append_measured(std::vector<std::string>& row, const MethodStats& st, const std::vector<std::string>& hands) {
+  for (const auto& h : hands) row.push_back(rate_of(st.success.per_hand, h));
+  row.insert(row.end(), {pct(st.seen_mean), pct(st.unseen_mean)});
+}
+// The two measured rows of Table I, also the rows of the diversity table.
+const char* const kTableOneLabels[] = {"paper method (IK only), measured", "ours (the steps after the IK in Commands), measured"};
 
 // Measured hands in their order, then the paper's hands the data folder lacks (ApexHand).
 std::vector<std::string> columns(const std::vector<const Measured*>& rows, const std::map<std::string, double>& paper) {
@@ -153,20 +165,18 @@ void table_one(Doc& doc, const TableOne& one, const PaperReference& ref) {
   const std::vector<std::string> hands = columns(rows, ref.success);
   Table t;
   t.head = {"row"};
-  for (const auto& h : hands) t.head.push_back(h + (is_seen_hand(h) ? " (seen)" : ""));
+  for (const auto& h : hands) t.head.push_back(hand_heading(h));
   t.head.insert(t.head.end(), {"Seen mean", "Unseen mean", "protocol only: seen / unseen", "median depth (mm)"});
   std::vector<std::string> row{"FunCo-Grasp, paper (reported, Isaac Gym)"};
-  for (const auto& h : hands) row.push_back(ref_of(ref.success, h));
-  row.insert(row.end(), {ref1(ref.seen_mean), ref1(ref.unseen_mean), "–", "–"});
+  append_paper(row, ref.success, ref.seen_mean, ref.unseen_mean, hands);
+  row.insert(row.end(), {"–", "–"});
   t.rows.push_back(row);
-  const char* labels[] = {"paper method (IK only), measured", "ours (the steps after the IK in Commands), measured"};
   for (size_t i = 0; i < 2; ++i) {
     const auto& m = i == 0 ? paper : ours;
     if (!m) continue;
-    std::vector<std::string> r{labels[i]};
-    for (const auto& h : hands) r.push_back(rate_of(m->stats.success.per_hand, h));
-    r.insert(r.end(), {pct(m->stats.seen_mean), pct(m->stats.unseen_mean),
-                       pct(m->stats.protocol_only_seen_mean) + " / " + pct(m->stats.protocol_only_unseen_mean),
+    std::vector<std::string> r{kTableOneLabels[i]};
+    append_measured(r, m->stats, hands);
+    r.insert(r.end(), {pct(m->stats.protocol_only_seen_mean) + " / " + pct(m->stats.protocol_only_unseen_mean),
                        f1(m->stats.penetration.median, "%.2f")});
     t.rows.push_back(r);
   }
@@ -183,7 +193,7 @@ void table_one(Doc& doc, const TableOne& one, const PaperReference& ref) {
   b.rows.push_back({"FunCo-Grasp (paper-reported)", ref1(ref.seen_mean), ref1(ref.unseen_mean), ref1(ref.seconds_per_grasp)});
   for (size_t i = 0; i < 2; ++i) {
     const auto& m = i == 0 ? paper : ours;
-    if (m) b.rows.push_back({labels[i], pct(m->stats.seen_mean), pct(m->stats.unseen_mean), "see the time table"});
+    if (m) b.rows.push_back({kTableOneLabels[i], pct(m->stats.seen_mean), pct(m->stats.unseen_mean), "see the time table"});
   }
   doc.p("Beside the methods of the paper's Table I (their numbers, as the paper reports them):");
   doc.table(b);
@@ -200,18 +210,16 @@ void table_two(Doc& doc, Inputs& in, const PaperReference& ref) {
   const std::vector<std::string> hands = columns(rows, ref.ablations.empty() ? std::map<std::string, double>{} : ref.ablations[0].success);
   Table t;
   t.head = {"variant", "FPA", "CFA"};
-  for (const auto& h : hands) t.head.push_back(h + (is_seen_hand(h) ? " (seen)" : ""));
+  for (const auto& h : hands) t.head.push_back(hand_heading(h));
   t.head.insert(t.head.end(), {"Seen mean", "Unseen mean"});
   for (size_t i = 0; i < ref.ablations.size(); ++i) {
     const auto& a = ref.ablations[i];
     std::vector<std::string> r{a.variant + " (paper)", a.fpa ? "yes" : "no", a.cfa ? "yes" : "no"};
-    for (const auto& h : hands) r.push_back(ref_of(a.success, h));
-    r.insert(r.end(), {ref1(a.seen_mean), ref1(a.unseen_mean)});
+    append_paper(r, a.success, a.seen_mean, a.unseen_mean, hands);
     t.rows.push_back(r);
     if (const auto& m = measured[i]) {
       std::vector<std::string> q{a.variant + " (measured)", a.fpa ? "yes" : "no", a.cfa ? "yes" : "no"};
-      for (const auto& h : hands) q.push_back(rate_of(m->stats.success.per_hand, h));
-      q.insert(q.end(), {pct(m->stats.seen_mean), pct(m->stats.unseen_mean)});
+      append_measured(q, m->stats, hands);
       t.rows.push_back(q);
     }
   }
@@ -248,7 +256,7 @@ void finger_scaling(Doc& doc, Inputs& in, const PaperReference& ref, PaperReport
   for (const auto& [s, m] : runs) t.head.push_back("S = " + f1(s));
   std::vector<std::vector<double>> values(runs.size(), std::vector<double>(hands.size(), NAN));
   for (size_t g = 0; g < hands.size(); ++g) {
-    std::vector<std::string> r{hands[g] + (is_seen_hand(hands[g]) ? " (seen)" : "")};
+    std::vector<std::string> r{hand_heading(hands[g])};
     for (size_t k = 0; k < runs.size(); ++k) r.push_back(pct(values[k][g] = at(runs[k].second, hands[g])));
     t.rows.push_back(r);
   }
@@ -289,8 +297,7 @@ void finger_scaling(Doc& doc, Inputs& in, const PaperReference& ref, PaperReport
 void diversity_and_time(Doc& doc, Inputs& in, const TableOne& one, const PaperReference& ref) {
   doc.h(2, "Diversity and per-grasp time");
   const size_t before = in.missing.size();
-  const auto& [paper, ours, missing] = one;
-  std::vector<std::string> seen = hand_split().seen;
+  const std::vector<std::string>& seen = hand_split().seen;
   Table d;
   d.head = {"row"};
   for (const auto& h : seen) d.head.push_back(h);
@@ -300,11 +307,10 @@ void diversity_and_time(Doc& doc, Inputs& in, const TableOne& one, const PaperRe
   for (const auto& h : seen) r.push_back(div(h));
   r.push_back(div("mean"));
   d.rows.push_back(r);
-  const char* labels[] = {"paper method (IK only), measured", "ours, measured"};  // as in Table I
   for (size_t i = 0; i < 2; ++i) {
-    const auto& m = i == 0 ? paper : ours;
+    const auto& m = i == 0 ? one.paper : one.ours;
     if (!m) continue;
-    std::vector<std::string> q{labels[i]};
+    std::vector<std::string> q{kTableOneLabels[i]};
     double sum = 0;
     int n = 0;
     for (const auto& h : seen) {
@@ -338,7 +344,7 @@ void diversity_and_time(Doc& doc, Inputs& in, const TableOne& one, const PaperRe
     auto cell = [&](const char* name) { return v.count(name) ? f1(v.at(name), "%.3f") : "–"; };
     Table t;
     t.head = {"method", "s / grasp (batch 1)"};
-    t.rows.push_back({"FunCo-Grasp, paper (reported, GPU)", f1(ref.seconds_per_grasp, "%.2f")});
+    t.rows.push_back({"FunCo-Grasp, paper (reported, GPU)", ref1(ref.seconds_per_grasp)});
     for (const auto& b : ref.baselines) t.rows.push_back({b.method + " (paper-reported)", opt1(b.seconds, "%.2f")});
     t.rows.push_back({"paper method (IK only), measured: encode + 20 DDIM + IK, one CPU thread (cpu config)", cell("cpu_batch1_seconds_per_grasp")});
     t.rows.push_back({"ours, measured: the committed checkpoint + the steps after the IK, one CPU thread", cell("committed_cpu_batch1_ours_seconds_per_grasp")});

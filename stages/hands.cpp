@@ -26,8 +26,9 @@ HandsStageResult hand_tensors_item(StageCache& cache, const fs::path& data_dir, 
                                    const FunctionalHand* fh = nullptr) {
   std::string item = hand_item(name, opt);
   nlohmann::json key = {{"fpa", opt.fpa}, {"cfa", opt.cfa}, {"cloud_points", opt.cloud_points}, {"seed", opt.seed}};
-  if (const double s = parse_hand_name(name).finger_scale; s != 1.0) key["finger_scale"] = s;
-  if (parse_hand_name(name).base == "parametric") {
+  const HandName hn = parse_hand_name(name);
+  if (hn.finger_scale != 1.0) key["finger_scale"] = hn.finger_scale;
+  if (hn.base == "parametric") {
     key["source"] = hex64(hash64(parametric_hand_urdf({}) + parametric_hand_annotation({})));
   } else {
     fs::path ann = annotation_path(name);

@@ -314,6 +314,17 @@ Approach sample_approach(const GraspSynthesizer::Impl& I, const HandModel& m, co
   return {Pose{R, p - dir * dist - R * I.palm_point}, q, dir};
 }
 
+// Moves T back against `dir` in 2 mm steps until the hand at q is free of the object, at most max_backoff;
+// false when it is still inside there.
+bool back_off_until_free(Pose& T, const Eigen::VectorXd& q, const Eigen::Vector3d& dir, const Sweep& sweep,
+                         double max_backoff) {
+  for (double backed = 0; sweep(T, q) < 0; backed += 0.002) {
+    if (backed >= max_backoff) return false;
+    T.t -= dir * 0.002;
+  }
+  return true;
+}
+
 // Every closing joint steps toward its closing limit until the links it moves touch the object.
 void close_until_touch(const GraspSynthesizer::Impl& I, const HandModel& m, const SynthOptions& opt, const Pose& T,
                        Eigen::VectorXd& q, const Sweep& sweep) {
@@ -430,13 +441,7 @@ std::optional<grasps::GraspRecord> GraspSynthesizer::candidate(uint64_t seed, Sy
   thread_local std::vector<double> link_min;
   link_min.assign(model_.links.size(), INFINITY);
   const Sweep sweep{model_, object_, E.samples(), ws.fk, link_min};
-  // Back off along the approach until the open hand is free.
-  double backed = 0;
-  while (sweep(T, q) < 0) {
-    if (backed >= opt_.max_backoff) return finish(&SynthStats::rejected_approach), std::nullopt;
-    T.t -= a.dir * 0.002;
-    backed += 0.002;
-  }
+  if (!back_off_until_free(T, q, a.dir, sweep, opt_.max_backoff)) return finish(&SynthStats::rejected_approach), std::nullopt;
   close_until_touch(I, model_, opt_, T, q, sweep);
   double e = lm_refine(T, q, ws);
   q = model_.clamp(q);
@@ -473,7 +478,7 @@ grasps::GraspRecord GraspSynthesizer::reclose(const grasps::GraspRecord& r, cons
     Pose T = T0;
     T.t -= dir * standoff;
     Eigen::VectorXd q = open;
-    for (double backed = 0; sweep(T, q) < 0 && backed < opt_.max_backoff; backed += 0.002) T.t -= dir * 0.002;
+    back_off_until_free(T, q, dir, sweep, opt_.max_backoff);  // still inside after it: closed from there anyway
     close_until_touch(I, model_, opt_, T, q, sweep);
     const double e = I.energy->evaluate(T, q, ws, false);
     if (e < best.score) best.T_w = T.iso(), best.q = q, best.score = e;
